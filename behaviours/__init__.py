@@ -1,0 +1,1 @@
+"""Generic behaviour nodes (wait, for-each, blackboard conditions, log) and the node base class."""

@@ -1,0 +1,1 @@
+"""The built-in robot skills, registered through the `arborist.plugins` entry point group."""

@@ -1,0 +1,28 @@
+"""Package layout: behaviours/ and plugins/ install as arborist.behaviours and arborist.plugins.
+
+The package list is derived from the folders, so a new subpackage needs no edit here.
+"""
+
+from setuptools import find_packages, setup
+
+PACKAGE_DIRS = {
+    "arborist": "arborist",
+    "arborist.behaviours": "behaviours",
+    "arborist.plugins": "plugins",
+}
+
+
+def _packages() -> list[str]:
+    found = []
+    for package, folder in PACKAGE_DIRS.items():
+        found.append(package)
+        found.extend(f"{package}.{sub}" for sub in find_packages(folder))
+    return found
+
+
+setup(
+    packages=_packages(),
+    package_dir=PACKAGE_DIRS,
+    include_package_data=True,
+    package_data={"arborist": ["data/*.yaml", "data/*.json"]},
+)
