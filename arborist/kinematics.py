@@ -33,6 +33,7 @@ _TWO_PI = 2.0 * math.pi
 _ANGLE_TOL_RAD = 1e-9  # round-off allowed at a joint limit; values inside it are clipped
 _REACH_TOL_M = 1e-12  # round-off allowed at the workspace boundary
 _STRUCTURE_TOL = 1e-9
+_AXIS_TOL_M = 1e-12  # a target this close to the base axis is on it: base angle 0, no turn-round
 
 
 class UnreachableError(ValueError):
@@ -264,6 +265,8 @@ class Arm:
             return None
         a2, a3 = self.a2_m, self.a3_m
         r = math.hypot(x, y)
+        if r <= _AXIS_TOL_M:  # same rule as the batch path, whose squares underflow here
+            r, x, y = 0.0, 1.0, 0.0
         v = self._s_alpha * (z - self.d1_m)
         dist = math.hypot(r, v)
         if dist > self.reach_m + _REACH_TOL_M or dist < self.min_reach_m - _REACH_TOL_M:
@@ -326,6 +329,11 @@ class Arm:
         """Planar quantities of each target: radius, height, distance, cos and |sin| of elbow."""
         x, y, z = flat[:, 0], flat[:, 1], flat[:, 2]
         r = np.sqrt(x * x + y * y)  # np.hypot is several times slower
+        on_axis = r <= _AXIS_TOL_M
+        if on_axis.any():  # base angle 0 there, as in the scalar path
+            r = np.where(on_axis, 0.0, r)
+            x = np.where(on_axis, 1.0, x)
+            y = np.where(on_axis, 0.0, y)
         v = self._s_alpha * (z - self.d1_m)
         d2 = r * r + v * v
         a2, a3 = self.a2_m, self.a3_m
