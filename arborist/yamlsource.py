@@ -69,8 +69,27 @@ def _mark(file: str, node: yaml.Node) -> Mark:
     return Mark(file, node.start_mark.line + 1, node.start_mark.column + 1)
 
 
-def _build(node: yaml.Node, path: Path_, locations: Locations, loader: yaml.SafeLoader) -> Any:
+_MAP_TAG = "tag:yaml.org,2002:map"
+_SEQ_TAG = "tag:yaml.org,2002:seq"
+
+
+def _build(
+    node: yaml.Node,
+    path: Path_,
+    locations: Locations,
+    loader: yaml.SafeLoader,
+    open_nodes: frozenset[int] = frozenset(),
+) -> Any:
     locations.marks[path] = _mark(locations.file, node)
+    if isinstance(node, yaml.MappingNode | yaml.SequenceNode):
+        if id(node) in open_nodes:
+            raise YamlSyntaxError(
+                _mark(locations.file, node), f"{format_path(path)}: an alias refers to itself"
+            )
+        open_nodes = open_nodes | {id(node)}
+        expected = _MAP_TAG if isinstance(node, yaml.MappingNode) else _SEQ_TAG
+        if node.tag != expected:
+            raise YamlSyntaxError(_mark(locations.file, node), f"unsupported tag '{node.tag}'")
     if isinstance(node, yaml.MappingNode):
         result: dict[Any, Any] = {}
         for key_node, value_node in node.value:
@@ -83,11 +102,12 @@ def _build(node: yaml.Node, path: Path_, locations: Locations, loader: yaml.Safe
                     _mark(locations.file, key_node),
                     f"duplicate key '{key}' in {format_path(path)}",
                 )
-            result[key] = _build(value_node, (*path, key), locations, loader)
+            result[key] = _build(value_node, (*path, key), locations, loader, open_nodes)
         return result
     if isinstance(node, yaml.SequenceNode):
         return [
-            _build(item, (*path, index), locations, loader) for index, item in enumerate(node.value)
+            _build(item, (*path, index), locations, loader, open_nodes)
+            for index, item in enumerate(node.value)
         ]
     return loader.construct_object(node, deep=True)
 
@@ -95,8 +115,9 @@ def _build(node: yaml.Node, path: Path_, locations: Locations, loader: yaml.Safe
 def parse_yaml(text: str, file: str = "<string>") -> tuple[Any, Locations]:
     """Parse one YAML document from text; raise YamlSyntaxError with its position on bad syntax."""
     locations = Locations(file)
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)
         node = loader.get_single_node()
         if node is None:
             return None, locations
@@ -107,8 +128,11 @@ def parse_yaml(text: str, file: str = "<string>") -> tuple[Any, Locations]:
         raise YamlSyntaxError(where, str(error.problem or error.context or error)) from None
     except yaml.YAMLError as error:
         raise YamlSyntaxError(Mark(file, 1, 1), str(error)) from None
+    except RecursionError:
+        raise YamlSyntaxError(Mark(file, 1, 1), "the document nests too deeply") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def load_yaml(path: str | Path) -> tuple[Any, Locations]:

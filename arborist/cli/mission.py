@@ -1,0 +1,190 @@
+"""Mission commands: run, validate, tree, plugins, schema.
+
+Exit codes: 0 success / valid, 1 mission failure or timeout, 2 invalid mission or usage,
+3 device or runtime error, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+EXIT_INVALID = 2
+EXIT_ERROR = 3
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the mission subcommands."""
+    run = subparsers.add_parser("run", help="validate and run a mission")
+    run.add_argument("mission", type=Path, help="mission file (YAML)")
+    run.add_argument("--device", choices=("sim", "mock", "hid"), help="override the mission's")
+    run.add_argument("--world", type=Path, help="world file, overrides the mission's world:")
+    run.add_argument("--seed", type=int, default=0, help="simulator / mock seed (default 0)")
+    pace = run.add_mutually_exclusive_group()
+    pace.add_argument(
+        "--fast", dest="realtime", action="store_false", help="simulated time (default)"
+    )
+    pace.add_argument(
+        "--realtime", dest="realtime", action="store_true", help="follow the wall clock"
+    )
+    run.add_argument(
+        "--report", type=Path, help="run report path (default runs/<mission>-<seed>.json)"
+    )
+    run.add_argument("--no-view", dest="view", action="store_false", help="no live meshcat view")
+    run.set_defaults(handler=_run, realtime=False)
+
+    validate = subparsers.add_parser("validate", help="check a mission; list every error")
+    validate.add_argument("mission", type=Path)
+    validate.set_defaults(handler=_validate)
+
+    tree = subparsers.add_parser("tree", help="print a mission's tree (text, dot or PNG)")
+    tree.add_argument("mission", type=Path)
+    tree.add_argument("--format", choices=("text", "dot", "png"), default="text")
+    tree.add_argument("--output", type=Path, help="file for dot/png (png default: <mission>.png)")
+    tree.set_defaults(handler=_tree)
+
+    plugins = subparsers.add_parser("plugins", help="list node types with parameters and ports")
+    plugins.add_argument("--mission", type=Path, help="also load this mission's plugin folders")
+    plugins.set_defaults(handler=_plugins)
+
+    schema = subparsers.add_parser("schema", help="print the JSON Schema of mission files")
+    schema.add_argument("--mission", type=Path, help="also load this mission's plugin folders")
+    schema.set_defaults(handler=_schema)
+
+
+def _warn_problems(registry) -> None:
+    for problem in registry.problems:
+        print(f"arborist: warning: {problem}", file=sys.stderr)
+
+
+def _print_issues(issues) -> None:
+    for issue in issues:
+        print(issue, file=sys.stderr)
+    print(f"{len(issues)} error(s); the mission is invalid", file=sys.stderr)
+
+
+def _load_valid(path: Path):
+    from arborist.mission import default_registry, validate_mission
+
+    registry = default_registry()
+    _warn_problems(registry)
+    mission, issues = validate_mission(path, registry)
+    return mission, issues
+
+
+def _validate(args: argparse.Namespace) -> int:
+    mission, issues = _load_valid(args.mission)
+    if issues:
+        _print_issues(issues)
+        return EXIT_INVALID
+    count = sum(1 for _ in mission.tree.walk()) if mission.tree else 0
+    print(f"{args.mission}: valid ({count} nodes, {len(mission.subtrees)} subtrees)")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from arborist.mission import default_registry, run_mission
+    from arborist.mission.terminal import TerminalView
+
+    registry = default_registry()
+    _warn_problems(registry)
+    view = TerminalView()
+    result = run_mission(
+        args.mission,
+        device=args.device,
+        world=args.world,
+        seed=args.seed,
+        realtime=args.realtime,
+        report_path=args.report,
+        observers=[view],
+        view=args.view,
+        registry=registry,
+    )
+    if result.issues:
+        _print_issues(result.issues)
+    report = result.report
+    if result.outcome == "error" and not report.extra.get("device_error", False):
+        print(report.extra.get("traceback", ""), file=sys.stderr, end="")
+    summary = (
+        f"{result.outcome}: {result.reason}" if result.reason else result.outcome
+    ) + f"  ({report.duration_s:.2f} s robot time, {report.ticks} ticks)"
+    stream = sys.stdout if result.outcome == "success" else sys.stderr
+    print(summary, file=stream)
+    for problem in report.errors if not result.issues else []:
+        print(f"arborist: {problem}", file=sys.stderr)
+    print(f"report: {result.report_path}", file=stream)
+    return result.exit_code
+
+
+def _tree(args: argparse.Namespace) -> int:
+    import py_trees
+
+    from arborist.mission import Context, RunReport, build_tree
+
+    mission, issues = _load_valid(args.mission)
+    if issues:
+        _print_issues(issues)
+        return EXIT_INVALID
+    context = Context(mission, mission.robot, RunReport(mission.name, mission.device, 0, float))
+    root = build_tree(mission, context)
+    if args.format == "text":
+        print(py_trees.display.unicode_tree(root), end="")
+        return 0
+    graph = py_trees.display.dot_tree(root)
+    if args.format == "dot":
+        if args.output:
+            args.output.write_text(graph.to_string(), encoding="utf-8")
+        else:
+            print(graph.to_string())
+        return 0
+    output = args.output or Path(args.mission.with_suffix(".png").name)
+    try:
+        graph.write_png(str(output))
+    except (OSError, FileNotFoundError, AssertionError) as error:
+        print(
+            f"arborist: cannot render PNG ({error}); install Graphviz ('dot'), or use --format dot",
+            file=sys.stderr,
+        )
+        return EXIT_ERROR
+    print(f"wrote {output}")
+    return 0
+
+
+def _registry_for(mission_path: Path | None):
+    from arborist.mission import default_registry, validate_mission
+
+    registry = default_registry()
+    _warn_problems(registry)
+    if mission_path is not None:
+        mission, issues = validate_mission(mission_path, registry)
+        for issue in issues:
+            print(f"arborist: warning: {issue}", file=sys.stderr)
+        registry = mission.registry
+    return registry
+
+
+def _plugins(args: argparse.Namespace) -> int:
+    registry = _registry_for(args.mission)
+    by_plugin: dict[str, list] = {}
+    for node_type in registry.node_types():
+        by_plugin.setdefault(node_type.plugin, []).append(node_type)
+    for plugin, node_types in sorted(by_plugin.items()):
+        print(f"{plugin}:")
+        for node_type in node_types:
+            print(f"  {node_type.name}  [{node_type.kind}]  {node_type.summary}")
+            for param in node_type.params.values():
+                print(f"      {param.describe()}")
+            for port in node_type.ports.values():
+                print(f"      {port.describe()}")
+    for name, section in registry.sections().items():
+        print(f"section {name}: {section.doc}")
+    return 0
+
+
+def _schema(args: argparse.Namespace) -> int:
+    from arborist.mission import mission_schema
+
+    print(json.dumps(mission_schema(_registry_for(args.mission)), indent=2, default=str))
+    return 0

@@ -1,0 +1,78 @@
+"""What the registry holds per node type (`NodeType`) and a parsed mission node (`NodeSpec`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal
+
+import py_trees
+
+from arborist.behaviours.params import Input, Output, Param, Port
+from arborist.yamlsource import Mark
+
+if TYPE_CHECKING:
+    from arborist.mission.context import Context
+    from arborist.mission.errors import Scope
+
+Kind = Literal["leaf", "decorator", "composite"]
+Factory = Callable[
+    [str, dict[str, Any], dict[str, str], list[py_trees.behaviour.Behaviour], "Context | None"],
+    py_trees.behaviour.Behaviour,
+]
+
+
+@dataclass(frozen=True)
+class NodeType:
+    """A node type usable in missions: its declarations and how to build it.
+
+    factory(name, params, keys, children, context) returns the py_trees behaviour; `params` are
+    validated values (defaults filled in), `keys` the blackboard key of each port.
+    check(spec, scope), if given, checks rules across parameters and children.
+    """
+
+    name: str
+    doc: str
+    kind: Kind
+    params: Mapping[str, Param]
+    inputs: Mapping[str, Input]
+    outputs: Mapping[str, Output]
+    factory: Factory
+    plugin: str
+    source: str
+    check: Callable[[NodeSpec, Scope], None] | None = None
+
+    @property
+    def ports(self) -> dict[str, Port]:
+        """Inputs and outputs by the parameter that renames them."""
+        return {**self.inputs, **self.outputs}
+
+    @property
+    def summary(self) -> str:
+        """The first line of the docstring."""
+        return self.doc.strip().splitlines()[0] if self.doc.strip() else ""
+
+
+@dataclass
+class NodeSpec:
+    """One parsed node of a mission tree, before it becomes a py_trees behaviour.
+
+    For a subtree reference, `type` is "subtree" and `subtree` names it; `node_type` is None.
+    `path` is where the node stands in its file (for error marks).
+    """
+
+    type: str
+    name: str
+    mark: Mark
+    path: tuple[str | int, ...]
+    node_type: NodeType | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    keys: dict[str, str] = field(default_factory=dict)
+    children: list[NodeSpec] = field(default_factory=list)
+    subtree: str | None = None
+
+    def walk(self):
+        """This node and its written descendants, depth first (subtrees not expanded)."""
+        yield self
+        for child in self.children:
+            yield from child.walk()
