@@ -1,0 +1,101 @@
+"""`arborist device list | status`: see which boards are plugged in and read an arm's state."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add `device list` and `device status`."""
+    device = subparsers.add_parser("device", help="list HID boards, read an arm's status")
+    commands = device.add_subparsers(dest="device_command", metavar="ACTION", required=True)
+
+    listing = commands.add_parser("list", help="list the USB HID boards with the arborist VID/PID")
+    listing.set_defaults(handler=_list)
+
+    status = commands.add_parser("status", help="print one status line, or a live view")
+    status.add_argument("--device", choices=("hid", "sim", "mock"), default="sim")
+    status.add_argument("--path", help="HID device path (from `arborist device list`)")
+    status.add_argument("--robot", help="robot description name or file (default: rbe3001)")
+    status.add_argument("--seed", type=int, default=0, help="simulator seed")
+    status.add_argument("--watch", action="store_true", help="refresh the line until Ctrl-C")
+    status.add_argument("--rate-hz", type=float, default=10.0, help="refresh rate of --watch")
+    status.add_argument(
+        "--duration", type=float, default=None, help="stop watching after this many robot seconds"
+    )
+    status.set_defaults(handler=_status)
+
+
+def _list(args: argparse.Namespace) -> int:
+    from arborist.drivers import DeviceError, list_hid_devices
+    from arborist.drivers.codec import CODEC
+
+    try:
+        devices = list_hid_devices()
+    except DeviceError as error:
+        print(f"arborist device list: {error}", file=sys.stderr)
+        return 1
+    spec = CODEC.spec
+    if not devices:
+        print(f"no HID device {spec.vid:04x}:{spec.pid:04x} found (see docs/hardware.md)")
+        return 1
+    for info in devices:
+        path = info.get("path", b"")
+        path = path.decode(errors="replace") if isinstance(path, bytes) else str(path)
+        print(
+            f"{path}  {info.get('vendor_id', 0):04x}:{info.get('product_id', 0):04x}  "
+            f"serial={info.get('serial_number') or '-'}  "
+            f"{info.get('manufacturer_string') or ''} {info.get('product_string') or ''}".rstrip()
+        )
+    return 0
+
+
+def format_status(status, kind: str) -> str:
+    """One line: robot time, joint angles (deg), speeds (deg/s), torques (N·m), gripper, flags."""
+    deg = " ".join(f"{math.degrees(v):7.2f}" for v in status.q)
+    speed = " ".join(f"{math.degrees(v):7.1f}" for v in status.qd)
+    torque = " ".join(f"{v:6.3f}" for v in status.torque)
+    hold = " WATCHDOG-HOLD" if status.watchdog_hold else ""
+    return (
+        f"[{kind}] t={status.time_s:8.3f} s  q=[{deg}] deg  qd=[{speed}] deg/s  "
+        f"tau=[{torque}] N·m  gripper={status.gripper_opening:4.2f}  flags=0x{status.flags:02x}"
+        f"{hold}"
+    )
+
+
+def _status(args: argparse.Namespace) -> int:
+    from arborist.drivers import DeviceError, connect
+    from arborist.robot import RobotDescriptionError
+
+    options = {"path": args.path} if args.device == "hid" and args.path else {}
+    if args.rate_hz <= 0:
+        print("arborist device status: --rate-hz must be > 0", file=sys.stderr)
+        return 2
+    try:
+        robot = connect(args.device, args.robot, seed=args.seed, **options)
+    except (DeviceError, RobotDescriptionError) as error:
+        print(f"arborist device status: {error}", file=sys.stderr)
+        return 1
+    try:
+        with robot:
+            if not args.watch:
+                print(format_status(robot.status(), robot.kind))
+                return 0
+            period = 1.0 / args.rate_hz
+            end = None if args.duration is None else robot.now() + args.duration
+            live = sys.stdout.isatty()
+            while end is None or robot.now() < end - 1e-9:
+                line = format_status(robot.status(), robot.kind)
+                print(f"\r{line}", end="", flush=True) if live else print(line)
+                robot.sleep(period)
+                if robot.kind == "sim":
+                    time.sleep(period)  # a live view of the simulator at wall-clock pace
+            if live:
+                print()
+            return 0
+    except DeviceError as error:
+        print(f"\narborist device status: {error}", file=sys.stderr)
+        return 1
