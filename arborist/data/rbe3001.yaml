@@ -32,7 +32,9 @@ joints:
     coulomb_friction_nm: 0.02
     # Strain-gauge load cell on the joint: torque_nm = (raw - offset) * scale_nm_per_count.
     load_cell: {offset_counts: 2048.0, scale_nm_per_count: 0.0015, noise_counts: 3.0}
-    gains: {kp: 20.0, ki: 5.0, kd: 1.0}
+    # Tuned on the simulator (firmware/sim/tests/step_response.rs): a 0.5 rad step settles within
+    # 0.01 rad in about 0.25 s, overshoot under 0.01 rad, with or without a 0.2 kg payload.
+    gains: {kp: 60.0, ki: 100.0, kd: 3.0}
   - name: shoulder
     dh: {theta_offset_deg: 0.0, d_m: 0.0, a_m: 0.175, alpha_deg: 0.0}
     limits_deg: [-15.0, 135.0]
@@ -45,7 +47,7 @@ joints:
     viscous_friction_nm_s_rad: 0.05
     coulomb_friction_nm: 0.02
     load_cell: {offset_counts: 2048.0, scale_nm_per_count: 0.0015, noise_counts: 3.0}
-    gains: {kp: 20.0, ki: 5.0, kd: 1.0}
+    gains: {kp: 60.0, ki: 100.0, kd: 3.0}
   - name: elbow
     dh: {theta_offset_deg: -90.0, d_m: 0.0, a_m: 0.16928, alpha_deg: 0.0}
     limits_deg: [-75.0, 130.0]
@@ -58,7 +60,7 @@ joints:
     viscous_friction_nm_s_rad: 0.04
     coulomb_friction_nm: 0.015
     load_cell: {offset_counts: 2048.0, scale_nm_per_count: 0.0015, noise_counts: 3.0}
-    gains: {kp: 15.0, ki: 4.0, kd: 0.8}
+    gains: {kp: 40.0, ki: 60.0, kd: 2.0}
 
 # A safe pose above the table, where missions start and end.
 home_deg: [0.0, 45.0, 0.0]
