@@ -27,7 +27,7 @@ setup(
     packages=_packages(),
     package_dir=PACKAGE_DIRS,
     include_package_data=True,
-    package_data={"arborist": ["data/*.yaml", "data/*.json"]},
+    package_data={"arborist": ["data/*.yaml", "data/*.json", "drivers/protocol.yaml"]},
     rust_extensions=[
         RustExtension(
             "arborist._firmware",

@@ -1,0 +1,1 @@
+../../firmware/protocol/protocol.yaml
