@@ -264,8 +264,8 @@ class Arm:
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             return None
         a2, a3 = self.a2_m, self.a3_m
-        r = math.hypot(x, y)
-        if r <= _AXIS_TOL_M:  # same rule as the batch path, whose squares underflow here
+        r = math.sqrt(x * x + y * y)  # exactly the batch path's arithmetic, so both agree
+        if r <= _AXIS_TOL_M:  # on the axis: base angle 0
             r, x, y = 0.0, 1.0, 0.0
         v = self._s_alpha * (z - self.d1_m)
         dist = math.hypot(r, v)

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -165,10 +165,15 @@ def test_target_on_the_base_axis_chooses_base_zero():
 
 
 @given(arrays(float, (50, 3), elements=st.floats(-0.4, 0.5)), st.sampled_from(["up", "down"]))
+@example(  # just past the base's +90 deg limit: clipped onto it
+    np.vstack([[-1.97264005e-10, 0.25, -1.97264005e-10], np.full((49, 3), -1.97264005e-10)]), "up"
+)
 def test_batch_ik_agrees_with_single_and_never_returns_a_wrong_angle(p, elbow):
     q, ok = ARM.ik(p, elbow, return_mask=True)
     assert np.isnan(q[~ok]).all()
-    np.testing.assert_allclose(ARM.fk(q[ok]), p[ok], atol=1e-12)
+    # A target a hair beyond a joint limit (up to 1e-9 rad of round-off) is clipped onto the
+    # limit, which moves the tool by at most reach x 1e-9 rad, well under a nanometre.
+    np.testing.assert_allclose(ARM.fk(q[ok]), p[ok], atol=ARM.reach_m * 1e-9)
     assert ARM.within_limits(q[ok]).all()
     for i in range(len(p)):
         if ok[i]:
