@@ -9,6 +9,8 @@ from test_mission_support import ROOT, generic_registry, write
 
 from arborist.mission import validate_mission
 
+EMPTY_WORLD = (ROOT / "missions" / "worlds" / "empty.yaml").read_text()
+
 DATA_FOLDERS = {"robots", "worlds", "cameras"}
 
 
@@ -240,7 +242,7 @@ def test_plugin_folder_that_fails_to_import_is_an_error_not_a_crash(tmp_path, re
 
 
 def test_world_path_is_checked_and_resolved(tmp_path, registry):
-    write(tmp_path, "worlds/w.yaml", "objects: []\n")
+    write(tmp_path, "worlds/w.yaml", EMPTY_WORLD)
     mission, issues = validate_mission(
         write(tmp_path, "m.yaml", "world: worlds/w.yaml\ncamera: cams/c.yaml\ntree: succeed\n"),
         registry,
@@ -250,7 +252,7 @@ def test_world_path_is_checked_and_resolved(tmp_path, registry):
 
 
 def test_world_override_replaces_the_missions_world(tmp_path, registry):
-    other = write(tmp_path, "elsewhere/w2.yaml", "objects: []\n")
+    other = write(tmp_path, "elsewhere/w2.yaml", EMPTY_WORLD)
     path = write(tmp_path, "m.yaml", "world: missing.yaml\ntree: succeed\n")
     mission, issues = validate_mission(path, registry, world=other)
     assert issues == [] and mission.world == str(other.resolve())
