@@ -43,6 +43,19 @@ class Gains:
 
 
 @dataclass(frozen=True)
+class GainScheduleEntry:
+    """PID gains for one payload class, one `Gains` per joint.
+
+    The entry applies while the held mass is at most `max_payload_g` (grams) and above the previous
+    entry's bound; entries are ordered by strictly increasing `max_payload_g`.
+    """
+
+    payload_class: str
+    max_payload_g: float
+    gains: tuple[Gains, ...]
+
+
+@dataclass(frozen=True)
 class Joint:
     """One revolute joint and the link it moves, in SI units."""
 
@@ -96,6 +109,8 @@ class RobotDescription:
     home_rad: np.ndarray
     gripper: Gripper
     firmware: FirmwareSettings
+    gain_schedule: tuple[GainScheduleEntry, ...] = ()
+    """Optional gains by payload class (see `GainScheduleEntry`); empty when the file has none."""
 
     @property
     def lower_rad(self) -> np.ndarray:
@@ -275,6 +290,69 @@ def _joint(reader: _Reader, data: Any, path: tuple) -> Joint:
     )
 
 
+_SCHEDULE_KEYS = ("payload_class", "max_payload_g", "gains")
+
+
+def _schedule_gains(reader: _Reader, data: Any, path: tuple) -> Gains:
+    if not isinstance(data, dict):
+        raise reader.fail(path, "expected a mapping {kp: .., ki: .., kd: ..}")
+    for key in data:
+        if key not in ("kp", "ki", "kd"):
+            raise reader.fail((*path, key), "unknown field; expected kp, ki, kd")
+    return Gains(
+        kp=reader.number(data, path, "kp", minimum=0.0),
+        ki=reader.number(data, path, "ki", minimum=0.0),
+        kd=reader.number(data, path, "kd", minimum=0.0),
+    )
+
+
+def _gain_schedule(
+    reader: _Reader, data: Any, joints: tuple[Joint, ...]
+) -> tuple[GainScheduleEntry, ...]:
+    """The optional `gain_schedule` list: payload classes by increasing max_payload_g (grams)."""
+    path: tuple = ("gain_schedule",)
+    if not isinstance(data, list) or not data:
+        raise reader.fail(path, "expected a non-empty list of entries (omit the field for none)")
+    entries: list[GainScheduleEntry] = []
+    for index, item in enumerate(data):
+        where = (*path, index)
+        if not isinstance(item, dict):
+            raise reader.fail(where, "each entry must be a mapping")
+        for key in item:
+            if key not in _SCHEDULE_KEYS:
+                raise reader.fail(
+                    (*where, key), f"unknown field; expected one of {', '.join(_SCHEDULE_KEYS)}"
+                )
+        name = reader.text(item, where, "payload_class")
+        if any(e.payload_class == name for e in entries):
+            raise reader.fail((*where, "payload_class"), f"duplicate payload class '{name}'")
+        bound = reader.number(item, where, "max_payload_g", minimum=0.0)
+        if entries and bound <= entries[-1].max_payload_g:
+            raise reader.fail(
+                (*where, "max_payload_g"),
+                f"must be above the previous entry's {entries[-1].max_payload_g:g} g "
+                "(entries are ordered by increasing max_payload_g)",
+            )
+        gains = reader.get(item, where, "gains")
+        gains_path = (*where, "gains")
+        if not isinstance(gains, list) or len(gains) != len(joints):
+            raise reader.fail(
+                gains_path,
+                f"expected a list of {len(joints)} gain sets, one per joint "
+                f"({', '.join(j.name for j in joints)}), got {gains!r}",
+            )
+        entries.append(
+            GainScheduleEntry(
+                payload_class=name,
+                max_payload_g=bound,
+                gains=tuple(
+                    _schedule_gains(reader, g, (*gains_path, i)) for i, g in enumerate(gains)
+                ),
+            )
+        )
+    return tuple(entries)
+
+
 def parse_robot(data: Any, locations: Locations) -> RobotDescription:
     """Validate already-parsed YAML data as a robot description."""
     reader = _Reader(locations)
@@ -289,6 +367,7 @@ def parse_robot(data: Any, locations: Locations) -> RobotDescription:
         "home_deg",
         "gripper",
         "firmware",
+        "gain_schedule",
     }
     for key in data:
         if key not in known:
@@ -312,6 +391,9 @@ def parse_robot(data: Any, locations: Locations) -> RobotDescription:
     gravity_comp = reader.get(firmware, ("firmware",), "gravity_compensation")
     if not isinstance(gravity_comp, bool):
         raise reader.fail(("firmware", "gravity_compensation"), "expected true or false")
+    schedule = (
+        _gain_schedule(reader, data["gain_schedule"], joints) if "gain_schedule" in data else ()
+    )
     home.setflags(write=False)
     return RobotDescription(
         name=reader.text(data, (), "name"),
@@ -333,6 +415,7 @@ def parse_robot(data: Any, locations: Locations) -> RobotDescription:
             ),
             gravity_compensation=gravity_comp,
         ),
+        gain_schedule=schedule,
     )
 
 
