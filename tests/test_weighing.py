@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from arborist.kinematics import Arm
@@ -20,6 +20,7 @@ poses = st.tuples(
 
 @given(q=poses, mass_g=st.floats(5.0, 500.0))
 def test_payload_torque_gives_back_its_mass(q, mass_g):
+    assume(abs(mass_g - 100.0) > 1e-6)  # right at the class boundary round-off decides
     tare = ARM.gravity_torques(q)
     loaded = ARM.gravity_torques(q, payload_kg=mass_g / 1000.0)
     weight = estimate_mass(ARM, q, loaded, tare, classes=CLASSES)

@@ -1,0 +1,99 @@
+"""`arborist replay RUN`: play a recorded run back in the live meshcat scene."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the `replay` subcommand."""
+    parser = subparsers.add_parser(
+        "replay",
+        help="play a recorded run back in the live view",
+        description=(
+            "Play a recorded run (the drivers' telemetry <run>.telemetry.csv and the tree log "
+            "<run>.tree.jsonl, beside the report <run>.json) back in the meshcat scene. RUN is "
+            "the report path or its stem, e.g. runs/sort-0."
+        ),
+    )
+    parser.add_argument("run", metavar="RUN", nargs="?", help="report path or stem of the run")
+    parser.add_argument("--telemetry", metavar="CSV", help="telemetry file (default: from RUN)")
+    parser.add_argument("--tree", metavar="JSONL", help="tree log file (default: from RUN)")
+    parser.add_argument("--speed", type=float, default=1.0, help="x real time (default 1)")
+    parser.add_argument("--from", dest="start_s", type=float, help="start at robot time S (s)")
+    parser.add_argument("--to", dest="end_s", type=float, help="stop at robot time S (s)")
+    parser.add_argument("--loop", action="store_true", help="play again and again (Ctrl-C ends)")
+    parser.add_argument(
+        "--no-wait", action="store_true", help="start at once instead of waiting for a browser"
+    )
+    parser.add_argument(
+        "--hold", action="store_true", help="keep the scene served after the end until Ctrl-C"
+    )
+    parser.add_argument("--robot", help="robot description (built-in name or path)")
+    parser.add_argument("--world", metavar="FILE", help="draw this world's table, objects, bins")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the recording, open the view, play it; exit 0, or 2 on a bad recording or option."""
+    import time
+
+    from arborist.robot import RobotDescriptionError, load_robot
+    from arborist.view import LiveView, ReplayError, ViewError, load_recording, play
+
+    if args.run is None and args.telemetry is None and args.tree is None:
+        print("arborist replay: give RUN, or --telemetry and/or --tree", file=sys.stderr)
+        return 2
+    if not (args.speed > 0):
+        print(f"arborist replay: --speed must be > 0, got {args.speed}", file=sys.stderr)
+        return 2
+    try:
+        recording = load_recording(args.run, telemetry=args.telemetry, tree=args.tree)
+        description = load_robot(args.robot) if args.robot else None
+        world = _load_world(args.world) if args.world else None
+    except (ReplayError, RobotDescriptionError, ValueError) as error:
+        print(f"arborist replay: {error}", file=sys.stderr)
+        return 2
+    try:
+        view = LiveView(description)
+        url = view.start()
+    except ViewError as error:
+        print(f"arborist replay: {error}", file=sys.stderr)
+        return 3
+    try:
+        print(f"live view: {url}", flush=True)
+        if world is not None:
+            view.publish_world(world)
+        if not args.no_wait:
+            print("waiting for a browser to open the view...", flush=True)
+            view.wait_for_browser()
+        while True:
+            stats = play(recording, view, speed=args.speed, start_s=args.start_s, end_s=args.end_s)
+            print(
+                f"replayed {stats.recorded_s:.2f} s of robot time in {stats.wall_s:.2f} s "
+                f"({stats.frames} frames)",
+                flush=True,
+            )
+            if not args.loop:
+                break
+        view.flush()
+        if view.error:
+            print(f"arborist replay: {view.error}", file=sys.stderr)
+            return 3
+        if args.hold:
+            print("holding the scene; Ctrl-C ends", flush=True)
+            while True:
+                time.sleep(3600)
+    except ValueError as error:
+        print(f"arborist replay: {error}", file=sys.stderr)
+        return 2
+    finally:
+        view.close()
+    return 0
+
+
+def _load_world(path: str):
+    from arborist.world import load_world
+
+    return load_world(path)
