@@ -123,7 +123,9 @@ def test_example_sort_shaped_mission_succeeds_in_robot_time(tmp_path, registry):
 
 
 def test_failure_writes_the_report_with_the_failing_node(tmp_path, registry, spy_connect):
-    path = mission(tmp_path, "  sequence:\n    - record_object\n    - fail: {reason: bin is full}\n")
+    path = mission(
+        tmp_path, "  sequence:\n    - record_object\n    - fail: {reason: bin is full}\n"
+    )
     result = run(path, registry, spy_connect)
     assert result.outcome == "failure" and result.exit_code == 1
     report = json.loads(result.report_path.read_text())

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from arborist.robot import RobotDescription, load_robot
@@ -70,6 +70,7 @@ def test_the_model_has_solids_for_every_dh_length():
     st.lists(st.floats(-1, 1, allow_nan=False), min_size=3, max_size=3),
     st.lists(st.floats(-1, 1, allow_nan=False), min_size=3, max_size=3),
 )
+@example(a=[0.0, 0.0, 1e-05], b=[0.0, -1.0, 0.0])  # almost exactly along -y
 def test_segment_transform_puts_the_y_axis_on_the_segment(a, b):
     a, b = np.array(a), np.array(b)
     length = np.linalg.norm(b - a)

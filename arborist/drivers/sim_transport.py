@@ -45,6 +45,12 @@ class SimPlant:
         """The mass held now, kg."""
         return float(self._firmware.payload_kg)
 
+    def set_gripper_obstruction(self, opening: float) -> None:
+        """Block the jaws at `opening` (0..1): an object's width between them; 0 removes it."""
+        if not 0.0 <= opening <= 1.0:
+            raise ValueError(f"gripper obstruction must be an opening within 0..1, got {opening}")
+        self._firmware.set_gripper_obstruction(float(opening))
+
     def true_state(self) -> dict[str, Any]:
         """The plant's exact state: q_rad, qd_rad_s, time_s, gripper_opening (no sensor noise)."""
         return dict(self._firmware.true_state())

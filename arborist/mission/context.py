@@ -7,6 +7,7 @@ resources section builders made (e.g. the world).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -32,6 +33,8 @@ class Context:
     sections: dict[str, Any] = field(default_factory=dict)
     resources: dict[str, Any] = field(default_factory=dict)
     view: bool = True
+    tick_hooks: list[Callable[[], None]] = field(default_factory=list)
+    """Called before every tree tick (e.g. a simulated world catching up with the robot)."""
     _arm: Any = None
 
     def now(self) -> float:

@@ -122,6 +122,8 @@ class Runner:
 
     def tick(self) -> Status:
         counts = self.counts
+        for hook in self.context.tick_hooks:
+            hook()
         for node in self.root.tick():
             status = node.status
             per_node = counts.get(node.id)

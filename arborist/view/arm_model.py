@@ -134,14 +134,18 @@ def segment_transform(start: Any, end: Any) -> np.ndarray:
         return pose
     u = axis / length
     y = np.array([0.0, 1.0, 0.0])
-    c = float(np.dot(y, u))
-    if c < -1.0 + 1e-12:
-        pose[:3, :3] = np.diag([1.0, -1.0, -1.0])
-        return pose
-    v = np.cross(y, u)
-    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    pose[:3, :3] = np.eye(3) + vx + vx @ vx / (1.0 + c)
+    if float(np.dot(y, u)) >= 0.0:
+        pose[:3, :3] = _rotation_between(y, u)
+    else:  # near -y the formula divides by ~0: flip y onto -y first, then turn -y onto u
+        pose[:3, :3] = _rotation_between(-y, u) @ np.diag([1.0, -1.0, -1.0])
     return pose
+
+
+def _rotation_between(s: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking unit vector s onto unit vector u, for s·u >= 0 (Rodrigues)."""
+    v = np.cross(s, u)
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + vx + vx @ vx / (1.0 + float(np.dot(s, u)))
 
 
 def link_thickness_m(description: RobotDescription) -> float:

@@ -65,6 +65,10 @@ class WorldObject:
     velocity_m_s: np.ndarray = field(default_factory=lambda: np.zeros(2))
     rgb: tuple[int, int, int] | None = None
     held: bool = False
+    state: str = "table"
+    """Where the object is: table, held, in_bin, dropped (fell off the gripper) or removed."""
+    bin: str | None = None
+    """The bin it lies in when state is in_bin."""
 
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
@@ -150,8 +154,8 @@ class World:
         return [o.name for o in self.objects]
 
     def visible_objects(self) -> list[WorldObject]:
-        """Objects a camera can see: every object not held by the gripper."""
-        return [o for o in self.objects if not o.held]
+        """Objects a camera can see: every object not held by the gripper nor removed."""
+        return [o for o in self.objects if not o.held and o.state != "removed"]
 
     def step(self, dt_s: float) -> None:
         """Advance time by dt_s: free objects move with their velocity, bouncing off the workspace.

@@ -32,6 +32,8 @@ pub struct Plant {
     payload_kg: f64,
     time_ms: u64,
     gripper: ServoRamp,
+    /// Opening (0..1) at which an object between the jaws stops them; 0 when nothing is there.
+    jaw_stop: f32,
     rng: Pcg64Mcg,
 }
 
@@ -155,6 +157,7 @@ impl Plant {
             payload_kg: 0.0,
             time_ms: 0,
             gripper,
+            jaw_stop: 0.0,
             rng: Pcg64Mcg::seed_from_u64(seed),
             d,
         }
@@ -183,6 +186,27 @@ impl Plant {
     /// Hang `mass_kg` on the tool (0 to drop it). The caller validates the range.
     pub fn set_payload(&mut self, mass_kg: f64) {
         self.payload_kg = mass_kg;
+    }
+
+    /// Put an object between the jaws that stops them at `opening` (0..1; 0 removes it).
+    /// The caller validates the range.
+    pub fn set_gripper_obstruction(&mut self, opening: f32) {
+        self.jaw_stop = opening;
+        self.hold_jaw_at_stop();
+    }
+
+    /// The opening at which the jaws are blocked, 0 when nothing is between them.
+    pub fn gripper_obstruction(&self) -> f32 {
+        self.jaw_stop
+    }
+
+    /// A closing jaw stops at the object; opening again starts from there.
+    fn hold_jaw_at_stop(&mut self) {
+        if self.jaw_stop > 0.0 && self.gripper.opening() < self.jaw_stop {
+            let open = self.gripper.target() > self.jaw_stop;
+            self.gripper = ServoRamp::new(self.jaw_stop, self.d.gripper.travel_time_s as f32);
+            self.gripper.command(open);
+        }
     }
 
     /// Mass matrix (kg·m², rotor inertia included), velocity bias (Coriolis and centrifugal)
@@ -283,6 +307,7 @@ impl Plant {
             *counts = raw.round().clamp(0.0, ADC_MAX_COUNTS) as f32;
         }
         self.gripper.step(1e-3);
+        self.hold_jaw_at_stop();
         self.time_ms += 1;
     }
 
@@ -363,6 +388,36 @@ mod tests {
         for k in 0..3 {
             assert!((held.q_rad()[k] - start[k]).abs() < 1e-3, "joint {k} held");
         }
+    }
+
+    #[test]
+    fn an_object_between_the_jaws_stops_them_until_they_open() {
+        let mut p = plant();
+        p.set_gripper_obstruction(0.6);
+        p.command(false);
+        for _ in 0..400 {
+            p.step_1ms();
+        }
+        assert!(
+            (p.opening() - 0.6).abs() < 0.01,
+            "blocked at {}",
+            p.opening()
+        );
+        p.command(true);
+        for _ in 0..30 {
+            p.step_1ms();
+        }
+        assert!(p.opening() > 0.65, "opens from the stop: {}", p.opening());
+        p.set_gripper_obstruction(0.0);
+        p.command(false);
+        for _ in 0..400 {
+            p.step_1ms();
+        }
+        assert!(
+            p.opening() < 1e-6,
+            "closes fully when empty: {}",
+            p.opening()
+        );
     }
 
     #[test]

@@ -67,6 +67,19 @@ impl PyFirmware {
         self.sim.payload_kg()
     }
 
+    /// Block the gripper's jaws at `opening` (0..=1): an object between them; 0 removes it.
+    fn set_gripper_obstruction(&mut self, opening: f64) -> PyResult<()> {
+        self.sim
+            .set_gripper_obstruction(opening)
+            .map_err(PyValueError::new_err)
+    }
+
+    /// The opening at which the jaws are blocked (0: nothing between them).
+    #[getter]
+    fn gripper_obstruction(&self) -> f64 {
+        self.sim.gripper_obstruction()
+    }
+
     /// Simulated time since reset, ms.
     #[getter]
     fn time_ms(&self) -> u64 {

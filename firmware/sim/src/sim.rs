@@ -115,6 +115,25 @@ impl Simulator {
         self.fw.hardware().payload_kg()
     }
 
+    /// Block the gripper's jaws at `opening` (0..=1, an object's width over the full opening);
+    /// 0 when nothing is between them.
+    pub fn set_gripper_obstruction(&mut self, opening: f64) -> Result<(), String> {
+        if !opening.is_finite() || !(0.0..=1.0).contains(&opening) {
+            return Err(format!(
+                "gripper obstruction must be an opening within 0..=1, got {opening}"
+            ));
+        }
+        self.fw
+            .hardware_mut()
+            .set_gripper_obstruction(opening as f32);
+        Ok(())
+    }
+
+    /// The opening at which the jaws are blocked (0: nothing between them).
+    pub fn gripper_obstruction(&self) -> f64 {
+        f64::from(self.fw.hardware().gripper_obstruction())
+    }
+
     pub fn time_ms(&self) -> u64 {
         self.fw.hardware().time_ms()
     }

@@ -1,0 +1,66 @@
+"""The `arborist` pytest plugin (entry point group `pytest11`): fixtures for mission tests.
+
+    def test_sorts(arborist_mission):
+        h = arborist_mission("missions/sort.yaml", device="mock", seed=1)
+        h.run_until_done(timeout_s=60)
+        h.assert_outcome("success")
+
+Harnesses made by the fixture are closed after the test (an unfinished run is stopped safely),
+write their JSON run report under the test's tmp_path, and when the test fails, the state of
+each run (outcome, the last node statuses, the last report entries) is added to pytest's
+failure report as an "arborist" section. The plugin imports the engine only when a test asks
+for the fixture, so it costs nothing in other test suites.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import pytest
+
+if TYPE_CHECKING:
+    from arborist.testing.harness import MissionHarness
+
+HARNESSES = pytest.StashKey[list]()
+
+
+@pytest.fixture
+def arborist_mission(
+    request: pytest.FixtureRequest, tmp_path: Path
+) -> Iterator[Callable[..., MissionHarness]]:
+    """A factory: `arborist_mission(path, device="mock", world=None, seed=0, **options)` returns
+    a MissionHarness (options as for MissionHarness: registry, robot, device_options, ...)."""
+    from arborist.testing.harness import MissionHarness
+
+    made: list[MissionHarness] = []
+    request.node.stash[HARNESSES] = made
+
+    def make(
+        mission: str | Path,
+        *,
+        device: str = "mock",
+        world: str | Path | None = None,
+        seed: int = 0,
+        **options: Any,
+    ) -> MissionHarness:
+        stem = Path(mission).stem
+        options.setdefault("report_path", tmp_path / f"{stem}-{seed}-{len(made) + 1}.json")
+        harness = MissionHarness(mission, device=device, world=world, seed=seed, **options)
+        made.append(harness)
+        return harness
+
+    yield make
+    for harness in made:
+        harness.close()
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Iterator[Any]:
+    """Add each harness's run state to the report of a failed test."""
+    report = yield
+    if report.when == "call" and report.failed:
+        for index, harness in enumerate(item.stash.get(HARNESSES, []), start=1):
+            report.sections.append((f"arborist mission {index}", harness.describe()))
+    return report

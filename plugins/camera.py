@@ -1,0 +1,156 @@
+"""The `camera:` mission section: where frames come from and how pixels map to the table.
+
+    camera: cameras/sim_calibration.yaml          # a calibration file; the simulated camera
+    camera:
+      source: sim                                 # sim | a camera index | /dev/videoN | a file
+      model: cameras/sim.yaml                     # sim only: intrinsics, pose, render settings
+      calibration: cameras/sim_calibration.yaml   # from `arborist calibrate camera`
+      colours: {red: {hue_deg: [340, 20]}}        # extra colours besides the built-in ones
+
+Paths are relative to the mission. The resource (`context.resource("camera")`) is a `CameraRig`:
+`read()` gives a BGR frame (the sim camera looks at the run's world), `detector(...)` a
+Detector with the calibration, the colours and the world's workspace as the detection region.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from arborist.mission import Scope, Section
+from arborist.vision import (
+    BUILTIN_COLOURS,
+    CalibrationError,
+    ColourRange,
+    Detector,
+    VisionError,
+    colour_from_mapping,
+    load_calibration,
+    open_camera,
+)
+
+__all__ = ["CAMERA", "CameraRig", "check_camera"]
+
+_FIELDS = ("source", "model", "calibration", "colours")
+
+
+def _as_mapping(value: Any) -> dict[str, Any]:
+    return {"calibration": value} if isinstance(value, str) else dict(value)
+
+
+def _resolve(path: str, base_dir: Path) -> Path:
+    p = Path(path).expanduser()
+    return p if p.is_absolute() else (base_dir / p).resolve()
+
+
+def check_camera(value: Any, scope: Scope) -> None:
+    """Report a bad source, unreadable model or calibration files and bad colour thresholds."""
+    if not isinstance(value, str | dict):
+        scope.error("camera: expected a calibration file or a mapping (source, calibration, ...)")
+        return
+    data = _as_mapping(value)
+    for key in data:
+        if key not in _FIELDS:
+            scope.error(f"camera: unknown field '{key}'; expected {', '.join(_FIELDS)}", key)
+    source = data.get("source", "sim")
+    if isinstance(source, bool) or not isinstance(source, str | int):
+        scope.error(f"camera: source: expected 'sim', an index or a path, got {source!r}", "source")
+    at = () if isinstance(value, str) else ("calibration",)
+    calibration = data.get("calibration")
+    if not isinstance(calibration, str):
+        scope.error("camera: needs 'calibration' (a file from `arborist calibrate camera`)", *at)
+    else:
+        try:
+            load_calibration(_resolve(calibration, scope.base_dir))
+        except (CalibrationError, OSError) as error:
+            scope.error(f"camera: calibration: {error}", *at)
+    if source == "sim" and "model" in data:
+        from arborist.world import WorldError, load_sim_camera
+
+        model = data["model"]
+        try:
+            if not isinstance(model, str):
+                raise WorldError(f"expected a path, got {model!r}")
+            load_sim_camera(_resolve(model, scope.base_dir))
+        except (WorldError, OSError) as error:
+            scope.error(f"camera: model: {error}", "model")
+    colours = data.get("colours", {})
+    if not isinstance(colours, dict):
+        scope.error("camera: colours: expected a mapping name -> {hue_deg, ...}", "colours")
+        return
+    for name, thresholds in colours.items():
+        try:
+            colour_from_mapping(str(name), thresholds)
+        except VisionError as error:
+            scope.error(f"camera: {error}", "colours", name)
+
+
+@dataclass
+class CameraRig:
+    """A camera source opened on first read, its calibration and the colours to look for."""
+
+    source: Any
+    calibration: Any
+    colours: tuple[ColourRange, ...]
+    model_path: Path | None = None
+    seed: int = 0
+    context: Any = None
+    _camera: Any = field(default=None, repr=False)
+
+    def read(self) -> np.ndarray:
+        """The next BGR frame (the sim camera renders the run's world as it is now)."""
+        if self._camera is None:
+            world = self.context.resources.get("world") if self.context is not None else None
+            self._camera = open_camera(
+                self.source, world=world, camera_file=self.model_path, seed=self.seed
+            )
+        return self._camera.read()
+
+    def detector(
+        self, colours: list[str] | None = None, *, object_height_m: float = 0.03
+    ) -> Detector:
+        """A Detector for these colours (default: all), limited to the world's workspace."""
+        known = {c.name: c for c in self.colours}
+        chosen = [known[c] for c in colours] if colours else list(self.colours)
+        world = self.context.resources.get("world") if self.context is not None else None
+        region = world.workspace if world is not None else None
+        return Detector(self.calibration, chosen, object_height_m=object_height_m, region=region)
+
+    def close(self) -> None:
+        """Close the source if it was opened."""
+        if self._camera is not None:
+            self._camera.close()
+            self._camera = None
+
+
+def build_camera(value: Any, context: Any) -> CameraRig:
+    """The camera rig for a run (the source opens at the first frame, after the world exists)."""
+    base_dir = Path(context.mission.path).resolve().parent
+    data = _as_mapping(value)
+    source = data.get("source", "sim")
+    if isinstance(source, str) and source != "sim" and not source.isdigit():
+        source = str(_resolve(source, base_dir)) if not source.startswith("/dev/") else source
+    colours = dict(BUILTIN_COLOURS)
+    for name, thresholds in data.get("colours", {}).items():
+        colours[str(name)] = colour_from_mapping(str(name), thresholds)
+    model = data.get("model")
+    return CameraRig(
+        source=source,
+        calibration=load_calibration(_resolve(data["calibration"], base_dir)),
+        colours=tuple(colours.values()),
+        model_path=_resolve(model, base_dir) if model else None,
+        seed=context.seed,
+        context=context,
+    )
+
+
+CAMERA = Section(
+    "camera",
+    "the camera: source (sim, index, device, file), sim model, calibration, extra colours",
+    validate=check_camera,
+    build=build_camera,
+    schema={"type": ["string", "object"]},
+)

@@ -1,0 +1,109 @@
+"""What the skills share: the object record on the blackboard, failure reporting, the gripper.
+
+An object on the blackboard is a dict: `id` (text), `colour`, `position_m` ([x, y, z] of its
+grasp point, robot frame, m) and, once weighed, `mass_g` and `weight_class`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from arborist.behaviours import Node, Status
+
+__all__ = ["MotionSkill", "Skill", "grasp_point", "object_id"]
+
+
+def object_id(target: dict[str, Any]) -> str:
+    """The id of an object record (its `id`, else `?`)."""
+    return str(target.get("id", "?"))
+
+
+def grasp_point(target: dict[str, Any], where: str) -> np.ndarray:
+    """The object's grasp point [x, y, z] in m; ValueError naming the node if it has none."""
+    value = target.get("position_m")
+    point = np.asarray(value if value is not None else [], dtype=float).reshape(-1)
+    if point.shape != (3,) or not np.isfinite(point).all():
+        raise ValueError(
+            f"{where}: object {object_id(target)} has no position_m [x, y, z], got {value!r}"
+        )
+    return point
+
+
+class Skill(Node):
+    """A robot skill: a leaf node with helpers for the run report and the simulated cell."""
+
+    def fail(self, reason: str, target: dict[str, Any] | None = None, **fields: Any) -> Status:
+        """Record a failure and return FAILURE.
+
+        With a target, the failure goes on the object's report entry (a retry failing the same
+        way counts `attempts` on the previous entry) and its `done` stage says placed: false
+        with this (latest) reason; a later successful place overwrites both.
+        """
+        self.feedback_message = reason
+        if target is not None:
+            oid = object_id(target)
+            failures = self.context.report.object(oid)["failures"]
+            last = failures[-1] if failures else None
+            if last is not None and last["reason"] == reason and last.get("node") == self.name:
+                last["attempts"] = last.get("attempts", 1) + 1  # a retry failing the same way
+            else:
+                self.context.report.failed(oid, reason, node=self.name, **fields)
+            self.context.report.done(oid, placed=False, reason=reason)
+        else:
+            self.context.log(reason, level="warning", node=self.name)
+        return Status.FAILURE
+
+    @property
+    def cell(self) -> Any:
+        """The simulated cell (arborist.world.cell.Cell) or None on hardware / without a world."""
+        return self.context.resources.get("cell")
+
+    def missing(self, *sections: str) -> str:
+        """A failure reason if the mission lacks a section this skill needs, else ''."""
+        absent = [s for s in sections if s not in self.context.resources]
+        if not absent:
+            return ""
+        return f"needs the mission section(s) {', '.join(f'{s}:' for s in absent)}"
+
+    def jaw_opening(self) -> float:
+        """The gripper opening now, 0 closed .. 1 open (a held object stops the jaw in the sim)."""
+        measured = float(self.context.robot.status().gripper_opening)
+        cell = self.cell
+        return cell.jaw_opening(measured) if cell is not None else measured
+
+    def tool_m(self) -> np.ndarray:
+        """Where the tool is by the measured joint angles, m."""
+        q = np.asarray(self.context.robot.status().q, dtype=float)
+        return np.asarray(self.context.arm.fk(q), dtype=float).reshape(3)
+
+
+class MotionSkill(Skill):
+    """A skill that moves the arm: plan with `start_motion`, then `follow()` each tick."""
+
+    def start_motion(self, waypoints_rad: list[np.ndarray], **settle: Any) -> None:
+        """Plan the fastest chain of moves through the waypoints from the present pose."""
+        from arborist.plugins.motion_exec import JointMotion
+
+        self.motion = JointMotion(
+            self.context.robot, self.context.description, waypoints_rad, **settle
+        )
+
+    def follow(self) -> Any:
+        """Send this tick's setpoint; the MotionState (done / failed with reason / running)."""
+        return self.motion.step(self.context.now())
+
+    def ik(self, point_m: np.ndarray, elbow: str = "up") -> np.ndarray:
+        """Joint angles (rad) for a tool position (m); UnreachableError says why not."""
+        return np.asarray(self.context.arm.ik(np.asarray(point_m, dtype=float), elbow), dtype=float)
+
+    def lift_from_here(self, clearance_z_m: float) -> list[np.ndarray]:
+        """A waypoint straight above the tool at `clearance_z_m` if the tool is lower, else []."""
+        from arborist.plugins.motion_exec import lift_waypoint
+
+        q = np.asarray(self.context.robot.status().q, dtype=float)
+        try:
+            lift = lift_waypoint(self.context.arm, q, clearance_z_m)
+        except ValueError:  # straight up is out of reach: move directly
+            return []
+        return [] if lift is None else [lift]

@@ -1,0 +1,116 @@
+"""`track` (seed 2.2.7.1): follow a moving object with the arm, from the tracker's estimate."""
+
+from __future__ import annotations
+
+import numpy as np
+from arborist.behaviours import Input, Param, Status
+from arborist.plugins.skill_support import MotionSkill, grasp_point, object_id
+
+from arborist.kinematics import UnreachableError
+from arborist.vision import Tracker
+
+
+class Track(MotionSkill):
+    """Hold the tool `hover_m` above a moving object for `duration_s`, aiming where it will be.
+
+    Camera frames at `camera_hz` feed a Tracker (ids, alpha-beta velocity); each tick the tool
+    goal is the track's position predicted `lookahead_s` ahead, sent as joint setpoints with the
+    velocity feed-forward J⁻¹v, limited to the joints' speed. Records the tracking error (tool
+    vs object, from the sim's truth or else the track) in the run report. Fails if the track is
+    lost or the object leaves the arm's reach.
+    """
+
+    type_name = "track"
+    duration_s = Param(float, 5.0, unit="s", minimum=0.1, maximum=600.0, doc="how long to follow")
+    hover_m = Param(float, 0.05, unit="m", minimum=0.0, maximum=0.2, doc="height above it")
+    camera_hz = Param(float, 20.0, unit="Hz", minimum=1.0, maximum=100.0, doc="frame rate")
+    lookahead_s = Param(float, 0.05, unit="s", minimum=0.0, maximum=1.0,
+                        doc="how far ahead to aim, for the control lag")  # fmt: skip
+    gate_m = Param(float, 0.03, unit="m", minimum=0.001, maximum=0.2,
+                   doc="tracker gate: furthest jump between frames")  # fmt: skip
+    object_height_m = Param(float, 0.03, unit="m", minimum=0.001, maximum=0.2,
+                            doc="object height, to map each blob at half height")  # fmt: skip
+    target = Input(dict, doc="the object to follow (as detect wrote it)")
+
+    def initialise(self) -> None:
+        self.problem = self.missing("camera")
+        if self.problem:
+            return
+        target = self.target
+        self.start_xyz = grasp_point(target, f"node '{self.name}'")
+        rig = self.context.resource("camera")
+        self.rig = rig
+        self.detector = rig.detector([target.get("colour")], object_height_m=self.object_height_m)
+        self.tracker = Tracker(gate_m=self.gate_m, max_lost_frames=int(self.camera_hz))
+        self.track_id: int | None = None
+        self.next_frame_s = self.context.now()
+        self.begin_s = self.context.now()
+        self.q_cmd = np.asarray(self.context.robot.status().q, dtype=float)
+        self.errors_m: list[float] = []
+        self.last_s = self.context.now()
+        self.frame_s = self.context.now()
+
+    def _look(self, now: float) -> None:
+        if now < self.next_frame_s:
+            return
+        self.next_frame_s = now + 1.0 / self.camera_hz
+        self.frame_s = now
+        tracks = self.tracker.update(self.detector.detect(self.rig.read()), now)
+        if self.track_id is None and tracks:
+            nearest = min(
+                tracks, key=lambda t: float(np.hypot(*(t.position_m - self.start_xyz[:2])))
+            )
+            if float(np.hypot(*(nearest.position_m - self.start_xyz[:2]))) <= 0.05:
+                self.track_id = nearest.id
+
+    def update(self) -> Status:
+        if self.problem:
+            return self.fail(self.problem, self.target)
+        now = self.context.now()
+        target = self.target
+        self._look(now)
+        track = self.tracker.track(self.track_id) if self.track_id is not None else None
+        if track is None:
+            if now - self.begin_s > 0.5:
+                return self.fail(
+                    f"lost {object_id(target)}: no track near where it was seen", target
+                )
+            return Status.RUNNING
+        ahead_s = now - self.frame_s + self.lookahead_s
+        xy = track.predict(ahead_s)
+        goal = np.array([xy[0], xy[1], self.start_xyz[2] + self.hover_m])
+        try:
+            q_goal = self.ik(goal)
+        except UnreachableError as error:
+            return self.fail(f"the object moved out of reach: {error}", target)
+        v = np.array([track.velocity_m_s[0], track.velocity_m_s[1], 0.0])
+        qd = np.asarray(self.context.arm.joint_velocity(q_goal, v), dtype=float)
+        dt = max(now - self.last_s, 1e-3)
+        self.last_s = now
+        vmax = self.context.description.max_velocity_rad_s
+        self.q_cmd = self.q_cmd + np.clip(q_goal - self.q_cmd, -vmax * dt, vmax * dt)
+        self.context.robot.move_joints(self.q_cmd, np.clip(qd, -vmax, vmax))
+        self._measure(now, track)
+        if now - self.begin_s >= self.duration_s:
+            return self._finish(target)
+        self.feedback_message = f"following {object_id(target)} (track {track.id})"
+        return Status.RUNNING
+
+    def _measure(self, now: float, track) -> None:
+        if now - self.begin_s < 1.0:  # the first second is the catch-up, not tracking
+            return
+        tool = self.tool_m()
+        cell = self.cell
+        truth = cell.nearest_object(track.position_m, within_m=0.05) if cell is not None else None
+        xy = truth.position_m if truth is not None else track.position_m
+        self.errors_m.append(float(np.hypot(*(tool[:2] - xy))))
+
+    def _finish(self, target: dict) -> Status:
+        errors = np.asarray(self.errors_m) if self.errors_m else np.zeros(1)
+        mean_mm, max_mm = float(errors.mean() * 1000), float(errors.max() * 1000)
+        self.context.report.done(
+            object_id(target), tracked_s=round(self.duration_s, 3),
+            mean_error_mm=round(mean_mm, 2), max_error_mm=round(max_mm, 2),
+        )  # fmt: skip
+        self.feedback_message = f"followed for {self.duration_s:g} s, error {mean_mm:.1f} mm mean"
+        return Status.SUCCESS

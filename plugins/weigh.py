@@ -1,0 +1,68 @@
+"""`weigh` (seed 2.2.8): the held object's mass from the load-cell torques and a tare."""
+
+from __future__ import annotations
+
+import numpy as np
+from arborist.behaviours import Input, Output, Param, Status
+from arborist.plugins.load_cell import PoseMeasurement
+from arborist.plugins.skill_support import object_id
+
+from arborist.weighing import WeighingError, estimate_mass
+
+
+class Weigh(PoseMeasurement):
+    """Weigh the held object at the weighing pose: mass (g) and weight class.
+
+    Averages the load-cell torques (N·m) with the arm still, subtracts the tare taken at the
+    same pose empty, solves F = J⁻ᵀτ by least squares (arborist.weighing.estimate_mass) and
+    classes the mass with the sorting rules' thresholds. Fails with "object dropped" when the
+    jaw shows nothing held, and when the tare is from another pose.
+    """
+
+    type_name = "weigh"
+    min_opening = Param(float, 0.1, minimum=0.0, maximum=1.0,
+                        doc="jaw opening below which nothing is held")  # fmt: skip
+    target = Input(dict, doc="the held object")
+    tare_in = Input(dict, key="tare", param="tare", doc="from `tare`, at the same pose")
+    weighed = Output(dict, key="target", doc="the object with mass_g and weight_class")
+
+    def check(self) -> Status | None:
+        opening = self.jaw_opening()
+        if opening < self.min_opening:
+            return self.fail(
+                f"object dropped: the jaw closed fully (opening {opening:.2f}) before weighing",
+                self.target,
+            )
+        tare_pose = np.asarray(self.tare_in["pose_rad"], dtype=float)
+        if tare_pose.shape != (3,) or np.abs(tare_pose - self.pose_rad).max() > 1e-6:
+            return self.fail(
+                f"the tare was taken at {np.degrees(tare_pose).round(2).tolist()} deg, "
+                f"not at the weighing pose {list(self.pose_deg)} deg",
+                self.target,
+            )
+        return None
+
+    def measured(self, q_rad: np.ndarray, torque_nm: np.ndarray) -> Status:
+        target = dict(self.target)
+        tare = np.asarray(self.tare_in["torque_nm"], dtype=float)
+        rules = self.context.resources.get("sorting")
+        try:
+            weight = estimate_mass(
+                self.context.arm, q_rad, torque_nm, tare,
+                classes=rules.classes if rules is not None else None,
+            )  # fmt: skip
+        except WeighingError as error:
+            return self.fail(f"cannot weigh: {error}", target)
+        target["mass_g"] = round(weight.mass_g, 2)
+        target["weight_class"] = weight.weight_class
+        self.context.report.measured(
+            object_id(target), mass_g=target["mass_g"], weight_class=weight.weight_class,
+            residual_nm=round(weight.residual_nm, 5),
+        )  # fmt: skip
+        self.weighed = target
+        self.feedback_message = (
+            f"{object_id(target)}: {weight.mass_g:.1f} g ({weight.weight_class})"
+        )
+        if weight.weight_class is None and rules is not None:
+            return self.fail(f"mass {weight.mass_g:.1f} g is in no weight class", target)
+        return Status.SUCCESS
