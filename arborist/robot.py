@@ -15,13 +15,17 @@ from typing import Any
 
 import numpy as np
 
-from arborist.yamlsource import Locations, YamlSyntaxError, format_path, load_yaml
+from arborist.yamlsource import FieldReader, Locations, YamlSyntaxError, load_yaml
 
 DEFAULT_ROBOT = "rbe3001"
 
 
 class RobotDescriptionError(ValueError):
     """A robot description file is malformed; the message names file:line:col and the field."""
+
+
+_Reader = FieldReader[RobotDescriptionError]
+"""Typed field access raising RobotDescriptionError (see `FieldReader`)."""
 
 
 @dataclass(frozen=True)
@@ -176,75 +180,6 @@ def builtin_robot_names() -> list[str]:
     return sorted(p.stem for p in folder.glob("*.yaml"))
 
 
-class _Reader:
-    """Typed field access that raises errors naming file:line:col and the field path."""
-
-    def __init__(self, locations: Locations):
-        self.locations = locations
-
-    def fail(self, path: tuple, message: str) -> RobotDescriptionError:
-        mark = self.locations.of(path)
-        return RobotDescriptionError(f"{mark}: {format_path(path)}: {message}")
-
-    def get(self, data: dict, path: tuple, key: str, default: Any = ...) -> Any:
-        if not isinstance(data, dict):
-            raise self.fail(path, f"expected a mapping, got {type(data).__name__}")
-        if key not in data:
-            if default is ...:
-                raise self.fail(path, f"missing field '{key}'")
-            return default
-        return data[key]
-
-    def number(
-        self,
-        data: dict,
-        path: tuple,
-        key: str,
-        *,
-        minimum: float | None = None,
-        positive: bool = False,
-        default: Any = ...,
-    ) -> float:
-        value = self.get(data, path, key, default)
-        where = (*path, key)
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(where, f"expected a number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise self.fail(where, f"must be finite, got {value}")
-        if positive and value <= 0:
-            raise self.fail(where, f"must be > 0, got {value}")
-        if minimum is not None and value < minimum:
-            raise self.fail(where, f"must be >= {minimum}, got {value}")
-        return value
-
-    def integer(
-        self, data: dict, path: tuple, key: str, *, minimum: int, default: Any = ...
-    ) -> int:
-        value = self.get(data, path, key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail((*path, key), f"expected a whole number, got {value!r}")
-        if value < minimum:
-            raise self.fail((*path, key), f"must be >= {minimum}, got {value}")
-        return value
-
-    def vector(self, data: dict, path: tuple, key: str, length: int) -> tuple[float, ...]:
-        value = self.get(data, path, key)
-        where = (*path, key)
-        if not isinstance(value, list) or len(value) != length:
-            raise self.fail(where, f"expected a list of {length} numbers, got {value!r}")
-        return tuple(
-            self.number({str(i): v for i, v in enumerate(value)}, where, str(i))
-            for i in range(length)
-        )
-
-    def text(self, data: dict, path: tuple, key: str, default: Any = ...) -> str:
-        value = self.get(data, path, key, default)
-        if not isinstance(value, str) or not value.strip():
-            raise self.fail((*path, key), f"expected non-empty text, got {value!r}")
-        return value
-
-
 def _joint(reader: _Reader, data: Any, path: tuple) -> Joint:
     if not isinstance(data, dict):
         raise reader.fail(path, "each joint must be a mapping")
@@ -355,7 +290,7 @@ def _gain_schedule(
 
 def parse_robot(data: Any, locations: Locations) -> RobotDescription:
     """Validate already-parsed YAML data as a robot description."""
-    reader = _Reader(locations)
+    reader = FieldReader(locations, RobotDescriptionError)
     if not isinstance(data, dict):
         raise reader.fail((), "a robot description must be a mapping")
     known = {

@@ -2,18 +2,21 @@
 
 Robot descriptions, worlds and missions are written by hand, so their errors must point at a line
 and column. `load_yaml` returns plain Python data together with a `Locations` map from each value's
-path (a tuple of keys and list indices) to its position in the file.
+path (a tuple of keys and list indices) to its position in the file. `FieldReader` reads typed
+fields out of that data and raises the caller's own error class naming file:line:col and the field.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import yaml
 
 Path_ = tuple[str | int, ...]
+E = TypeVar("E", bound=Exception)
 
 
 @dataclass(frozen=True)
@@ -145,3 +148,154 @@ def load_yaml(path: str | Path) -> tuple[Any, Locations]:
     except UnicodeDecodeError as error:
         raise YamlSyntaxError(Mark(str(path), 1, 1), f"not UTF-8 text ({error.reason})") from None
     return parse_yaml(text, str(path))
+
+
+@dataclass(frozen=True)
+class NumberMessages:
+    """How `FieldReader.number` words its complaints.
+
+    The templates are formatted with `value` (as written in the file), `number` (as a float) and
+    `minimum`; each file format keeps the wording its users and tests already know.
+    """
+
+    not_number: str = "expected a number, got {value!r}"
+    not_finite: str = "must be finite, got {number}"
+    not_positive: str = "must be > 0, got {number}"
+    below_minimum: str = "must be >= {minimum}, got {number}"
+
+
+NUMBER_MESSAGES = NumberMessages()
+"""Separate complaints for 'not a number' and 'not finite'; bounds quote the value as a float."""
+
+FINITE_NUMBER_MESSAGES = NumberMessages(
+    not_number="expected a finite number, got {value!r}",
+    not_finite="expected a finite number, got {value!r}",
+    not_positive="must be > 0, got {value}",
+)
+"""One 'expected a finite number' complaint; bounds quote the value as written."""
+
+
+class FieldReader(Generic[E]):
+    """Typed field access on `load_yaml` data; errors name file:line:col and the field path.
+
+    Every method takes the mapping `data`, its `path` in the document and the `key` to read, and
+    raises `error` (the caller's own exception class) with the text
+    "file:line:col: path.key: what is wrong". A missing field is reported at the mapping's
+    position; a bad value at the value's own. A `default` is returned as given, unchecked, when
+    the key is absent (so None can stand for "not given"); without one the field is required.
+    """
+
+    def __init__(
+        self,
+        locations: Locations,
+        error: type[E],
+        *,
+        messages: NumberMessages = NUMBER_MESSAGES,
+    ) -> None:
+        self.locations = locations
+        self.error = error
+        self.messages = messages
+
+    def fail(self, path: Path_, message: str) -> E:
+        """The error to raise for `path`: "file:line:col: path: message"."""
+        return self.error(f"{self.locations.of(path)}: {format_path(path)}: {message}")
+
+    def mapping(self, data: Any, path: Path_, known: set[str] | None = None) -> dict:
+        """`data` itself, checked to be a mapping whose keys (if `known` is given) are known."""
+        if not isinstance(data, dict):
+            raise self.fail(path, f"expected a mapping, got {type(data).__name__}")
+        if known is not None:
+            for key in data:
+                if key not in known:
+                    raise self.fail(
+                        (*path, key), f"unknown field; expected one of {', '.join(sorted(known))}"
+                    )
+        return data
+
+    def get(self, data: Any, path: Path_, key: str | int, default: Any = ...) -> Any:
+        """The raw value of `key`, of any type."""
+        if key not in self.mapping(data, path):
+            if default is ...:
+                raise self.fail(path, f"missing field '{key}'")
+            return default
+        return data[key]
+
+    def number(
+        self,
+        data: Any,
+        path: Path_,
+        key: str | int,
+        *,
+        minimum: float | None = None,
+        positive: bool = False,
+        default: Any = ...,
+    ) -> float:
+        """A finite int or float (not a bool), as a float; optionally > 0 or >= `minimum`."""
+        value = self.get(data, path, key, default)
+        if key not in data:
+            return value
+        where = (*path, key)
+        words = self.messages
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(where, words.not_number.format(value=value))
+        try:
+            number = float(value)
+        except OverflowError:  # an integer literal too large for a float
+            number = math.inf if value > 0 else -math.inf
+        if not math.isfinite(number):
+            raise self.fail(where, words.not_finite.format(value=value, number=number))
+        if positive and number <= 0:
+            raise self.fail(where, words.not_positive.format(value=value, number=number))
+        if minimum is not None and number < minimum:
+            raise self.fail(
+                where, words.below_minimum.format(value=value, number=number, minimum=minimum)
+            )
+        return number
+
+    def integer(
+        self,
+        data: Any,
+        path: Path_,
+        key: str | int,
+        *,
+        minimum: int | None = None,
+        default: Any = ...,
+    ) -> int:
+        """A value written as an integer (4, not 4.0 or true), optionally >= `minimum`."""
+        value = self.get(data, path, key, default)
+        if key not in data:
+            return value
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail((*path, key), f"expected a whole number, got {value!r}")
+        if minimum is not None and value < minimum:
+            raise self.fail((*path, key), f"must be >= {minimum}, got {value}")
+        return value
+
+    def whole(self, data: Any, path: Path_, key: str | int) -> int:
+        """A number with no fractional part (4 or 4.0), as an int."""
+        value = self.number(data, path, key)
+        if not value.is_integer():
+            raise self.fail((*path, key), f"expected a whole number, got {value}")
+        return int(value)
+
+    def vector(
+        self, data: Any, path: Path_, key: str | int, length: int, default: Any = ...
+    ) -> tuple[float, ...]:
+        """A list of exactly `length` numbers, as floats; a bad item is named by its index."""
+        value = self.get(data, path, key, default)
+        if key not in data:
+            return value
+        where = (*path, key)
+        if not isinstance(value, list) or len(value) != length:
+            raise self.fail(where, f"expected a list of {length} numbers, got {value!r}")
+        items = dict(enumerate(value))
+        return tuple(self.number(items, where, i) for i in range(length))
+
+    def text(self, data: Any, path: Path_, key: str | int, default: Any = ...) -> str:
+        """A string with something other than white space in it."""
+        value = self.get(data, path, key, default)
+        if key not in data:
+            return value
+        if not isinstance(value, str) or not value.strip():
+            raise self.fail((*path, key), f"expected non-empty text, got {value!r}")
+        return value

@@ -163,12 +163,16 @@ def check_sorting(value: Any, scope: Scope) -> None:
             if key not in _RULE:
                 scope.error(f"sorting: unknown rule field '{key}'{suggest(str(key), _RULE)}",
                             "rules", i, key)  # fmt: skip
-        colour = rule.get("colour")
+        colour, weight = rule.get("colour"), rule.get("weight")
+        if not isinstance(colour, str) or not (weight is None or isinstance(weight, str)):
+            field = "weight" if isinstance(colour, str) else "colour"
+            scope.error(f"sorting: a rule's {field} is a name, got {rule.get(field)!r}",
+                        "rules", i, field)  # fmt: skip
+            continue
         if colour not in BUILTIN_COLOURS:
             hint = suggest(str(colour), BUILTIN_COLOURS)
             scope.error(f"sorting: unknown colour {colour!r}{hint}; vision knows "
                         f"{', '.join(BUILTIN_COLOURS)}", "rules", i, "colour")  # fmt: skip
-        weight = rule.get("weight")
         if weight is not None and weight not in classes:
             scope.error(f"sorting: unknown weight class {weight!r}{suggest(str(weight), classes)}"
                         f"; classes: {', '.join(classes)}", "rules", i, "weight")  # fmt: skip

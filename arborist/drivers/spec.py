@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from arborist.drivers.errors import ProtocolSpecError
-from arborist.yamlsource import Locations, YamlSyntaxError, format_path, load_yaml
+from arborist.yamlsource import FieldReader, Locations, YamlSyntaxError, load_yaml
 
 SPEC_ENV = "ARBORIST_PROTOCOL_SPEC"
 JOINTS = 3
@@ -98,21 +98,21 @@ def find_spec() -> Path:
     )
 
 
-class _Reader:
-    def __init__(self, locations: Locations):
-        self.locations = locations
+class _Reader(FieldReader[ProtocolSpecError]):
+    """Spec fields checked against a Python type (int, str, dict, ...) rather than a unit."""
 
-    def fail(self, path: tuple, message: str) -> ProtocolSpecError:
-        return ProtocolSpecError(f"{self.locations.of(path)}: {format_path(path)}: {message}")
+    def __init__(self, locations: Locations) -> None:
+        super().__init__(locations, ProtocolSpecError)
 
-    def get(self, data: Any, path: tuple, key: str, kind: type | tuple, default: Any = ...) -> Any:
+    def typed(
+        self, data: Any, path: tuple, key: str, kind: type | tuple, default: Any = ...
+    ) -> Any:
+        """The value of `key`, an instance of `kind`; a bool is only taken where `kind` says so."""
         if not isinstance(data, dict):
             raise self.fail(path, "expected a mapping")
+        value = self.get(data, path, key, default)
         if key not in data:
-            if default is ...:
-                raise self.fail(path, f"missing field '{key}'")
-            return default
-        value = data[key]
+            return value
         if isinstance(value, bool) and bool not in (kind if isinstance(kind, tuple) else (kind,)):
             raise self.fail((*path, key), f"expected {kind}, got {value!r}")
         if not isinstance(value, kind):
@@ -126,15 +126,15 @@ def _fields(reader: _Reader, items: Any, path: tuple, slots: int) -> tuple[Field
     fields: list[FieldSpec] = []
     for index, item in enumerate(items):
         where = (*path, index)
-        name = reader.get(item, where, "name", str)
-        unit = reader.get(item, where, "unit", str)
+        name = reader.typed(item, where, "name", str)
+        unit = reader.typed(item, where, "unit", str)
         number = (int, float)
-        minimum = reader.get(item, where, "min", number, None)
-        maximum = reader.get(item, where, "max", number, None)
-        integer = reader.get(item, where, "integer", bool, False)
-        values_map = reader.get(item, where, "values", dict, {})
+        minimum = reader.typed(item, where, "min", number, None)
+        maximum = reader.typed(item, where, "max", number, None)
+        integer = reader.typed(item, where, "integer", bool, False)
+        values_map = reader.typed(item, where, "values", dict, {})
         values = tuple((str(k), int(v)) for k, v in values_map.items())
-        doc = reader.get(item, where, "doc", str, "")
+        doc = reader.typed(item, where, "doc", str, "")
         common = dict(
             unit=unit,
             minimum=None if minimum is None else float(minimum),
@@ -144,13 +144,14 @@ def _fields(reader: _Reader, items: Any, path: tuple, slots: int) -> tuple[Field
             doc=doc,
         )
         if name.endswith("[j]"):
-            base = reader.get(item, where, "base", int)
-            stride = reader.get(item, where, "stride", int)
+            base = reader.typed(item, where, "base", int)
+            stride = reader.typed(item, where, "stride", int)
             stem = name[:-3]
             for j in range(JOINTS):
                 fields.append(FieldSpec(name=f"{stem}[{j}]", slot=base + stride * j, **common))
         else:
-            fields.append(FieldSpec(name=name, slot=reader.get(item, where, "slot", int), **common))
+            slot = reader.typed(item, where, "slot", int)
+            fields.append(FieldSpec(name=name, slot=slot, **common))
     seen: dict[int, str] = {}
     for field in fields:
         if not 0 <= field.slot < slots:
@@ -168,19 +169,19 @@ def _fields(reader: _Reader, items: Any, path: tuple, slots: int) -> tuple[Field
 def parse_spec(data: Any, locations: Locations) -> ProtocolSpec:
     """Validate parsed spec YAML; errors name file:line:col and the field."""
     r = _Reader(locations)
-    report_bytes = r.get(data, (), "report_bytes", int)
-    id_bytes = r.get(data, (), "id_bytes", int)
-    slots = r.get(data, (), "slots", int)
+    report_bytes = r.typed(data, (), "report_bytes", int)
+    id_bytes = r.typed(data, (), "id_bytes", int)
+    slots = r.typed(data, (), "slots", int)
     if id_bytes != 4 or report_bytes != id_bytes + 4 * slots:
         raise r.fail(("report_bytes",), "expected a 4-byte ID followed by `slots` float32 values")
-    if r.get(data, (), "byte_order", str) != "little":
+    if r.typed(data, (), "byte_order", str) != "little":
         raise r.fail(("byte_order",), "only little-endian reports are supported")
-    usb = r.get(data, (), "usb", dict)
+    usb = r.typed(data, (), "usb", dict)
     servers: dict[str, ServerSpec] = {}
     ids: dict[int, str] = {}
-    for name, body in r.get(data, (), "servers", dict).items():
+    for name, body in r.typed(data, (), "servers", dict).items():
         where = ("servers", name)
-        server_id = r.get(body, where, "id", int)
+        server_id = r.typed(body, where, "id", int)
         if server_id in ids:
             raise r.fail((*where, "id"), f"id {server_id} is already used by {ids[server_id]}")
         ids[server_id] = name
@@ -189,7 +190,7 @@ def parse_spec(data: Any, locations: Locations) -> ProtocolSpec:
         servers[name] = ServerSpec(
             name=name,
             id=server_id,
-            doc=str(r.get(body, where, "doc", str, "")).strip(),
+            doc=str(r.typed(body, where, "doc", str, "")).strip(),
             request=None if request is None else _fields(r, request, (*where, "request"), slots),
             reply=None if reply is None else _fields(r, reply, (*where, "reply"), slots),
         )
@@ -197,25 +198,25 @@ def parse_spec(data: Any, locations: Locations) -> ProtocolSpec:
         if required not in servers:
             raise r.fail(("servers",), f"missing server '{required}'")
     flags = {
-        name: r.get(body, ("flags", name), "bit", int)
-        for name, body in r.get(data, (), "flags", dict).items()
+        name: r.typed(body, ("flags", name), "bit", int)
+        for name, body in r.typed(data, (), "flags", dict).items()
     }
     reasons = {
         name: (
-            r.get(body, ("reasons", name), "code", int),
-            r.get(body, ("reasons", name), "doc", str, ""),
+            r.typed(body, ("reasons", name), "code", int),
+            r.typed(body, ("reasons", name), "doc", str, ""),
         )
-        for name, body in r.get(data, (), "reasons", dict).items()
+        for name, body in r.typed(data, (), "reasons", dict).items()
     }
     return ProtocolSpec(
         source=locations.file,
-        version=r.get(data, (), "version", int),
+        version=r.typed(data, (), "version", int),
         report_bytes=report_bytes,
         id_bytes=id_bytes,
         slots=slots,
-        vid=r.get(usb, ("usb",), "vid", int),
-        pid=r.get(usb, ("usb",), "pid", int),
-        interval_ms=r.get(usb, ("usb",), "interval_ms", int),
+        vid=r.typed(usb, ("usb",), "vid", int),
+        pid=r.typed(usb, ("usb",), "pid", int),
+        interval_ms=r.typed(usb, ("usb",), "interval_ms", int),
         servers=servers,
         flags=flags,
         reasons=reasons,

@@ -20,7 +20,13 @@ from arborist.vision.board import Checkerboard
 from arborist.vision.calibration import Calibration
 from arborist.vision.camera_model import PinholeCamera
 from arborist.vision.errors import CalibrationError
-from arborist.yamlsource import Locations, YamlSyntaxError, format_path, load_yaml
+from arborist.yamlsource import (
+    FINITE_NUMBER_MESSAGES,
+    FieldReader,
+    Locations,
+    YamlSyntaxError,
+    load_yaml,
+)
 
 _SECTIONS = {
     "name", "image_size_px", "intrinsics", "pose", "extrinsics", "homography",
@@ -28,42 +34,14 @@ _SECTIONS = {
 }  # fmt: skip
 
 
-class _Fields:
+class _Fields(FieldReader[CalibrationError]):
+    """Camera-file fields; adds numpy arrays of a fixed shape (matrices, vectors)."""
+
     def __init__(self, locations: Locations) -> None:
-        self.locations = locations
+        super().__init__(locations, CalibrationError, messages=FINITE_NUMBER_MESSAGES)
 
-    def fail(self, path: tuple, message: str) -> CalibrationError:
-        return CalibrationError(f"{self.locations.of(path)}: {format_path(path)}: {message}")
-
-    def mapping(self, data: Any, path: tuple) -> dict:
-        if not isinstance(data, dict):
-            raise self.fail(path, f"expected a mapping, got {type(data).__name__}")
-        return data
-
-    def get(self, data: dict, path: tuple, key: str) -> Any:
-        if key not in self.mapping(data, path):
-            raise self.fail(path, f"missing field '{key}'")
-        return data[key]
-
-    def number(self, data: dict, path: tuple, key: str, positive: bool = False) -> float:
-        value = self.get(data, path, key)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise self.fail((*path, key), f"expected a finite number, got {value!r}")
-        if positive and value <= 0:
-            raise self.fail((*path, key), f"must be > 0, got {value}")
-        return float(value)
-
-    def whole(self, data: dict, path: tuple, key: str) -> int:
-        value = self.number(data, path, key)
-        if not value.is_integer():
-            raise self.fail((*path, key), f"expected a whole number, got {value}")
-        return int(value)
-
-    def numbers(self, data: dict, path: tuple, key: str, shape: tuple[int, ...]) -> np.ndarray:
+    def array(self, data: Any, path: tuple, key: str, shape: tuple[int, ...]) -> np.ndarray:
+        """Finite numbers of exactly `shape` (nested lists), as a float array."""
         value = self.get(data, path, key)
         try:
             array = np.array(value, dtype=float)
@@ -85,7 +63,7 @@ def parse_calibration(data: Any, locations: Locations) -> Calibration:
     for key in top:
         if key not in _SECTIONS:
             raise f.fail((key,), f"unknown field; expected one of {', '.join(sorted(_SECTIONS))}")
-    size = f.numbers(top, (), "image_size_px", (2,))
+    size = f.array(top, (), "image_size_px", (2,))
     width, height = int(size[0]), int(size[1])
     if width <= 0 or height <= 0 or size[0] != width or size[1] != height:
         raise f.fail(
@@ -95,17 +73,18 @@ def parse_calibration(data: Any, locations: Locations) -> Calibration:
     if "intrinsics" in top:
         intr = f.mapping(top["intrinsics"], ("intrinsics",))
         p = ("intrinsics",)
-        fx, fy = f.number(intr, p, "fx_px", True), f.number(intr, p, "fy_px", True)
+        fx = f.number(intr, p, "fx_px", positive=True)
+        fy = f.number(intr, p, "fy_px", positive=True)
         cx, cy = f.number(intr, p, "cx_px"), f.number(intr, p, "cy_px")
-        dist = f.numbers(intr, p, "distortion", (5,)) if "distortion" in intr else np.zeros(5)
+        dist = f.array(intr, p, "distortion", (5,)) if "distortion" in intr else np.zeros(5)
         if "pose" in top and "extrinsics" in top:
             raise f.fail(("pose",), "give either pose or extrinsics, not both")
         try:
             if "pose" in top:
                 pose = f.mapping(top["pose"], ("pose",))
                 camera = PinholeCamera.look_at(
-                    f.numbers(pose, ("pose",), "position_m", (3,)),
-                    f.numbers(pose, ("pose",), "look_at_m", (3,)),
+                    f.array(pose, ("pose",), "position_m", (3,)),
+                    f.array(pose, ("pose",), "look_at_m", (3,)),
                     fx_px=fx, fy_px=fy, cx_px=cx, cy_px=cy,
                     width_px=width, height_px=height, distortion=dist,
                 )  # fmt: skip
@@ -114,8 +93,8 @@ def parse_calibration(data: Any, locations: Locations) -> Calibration:
                 matrix = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1]])
                 camera = PinholeCamera(
                     width, height, matrix, dist,
-                    f.numbers(ext, ("extrinsics",), "rotation", (3, 3)),
-                    f.numbers(ext, ("extrinsics",), "translation_m", (3,)),
+                    f.array(ext, ("extrinsics",), "rotation", (3, 3)),
+                    f.array(ext, ("extrinsics",), "translation_m", (3,)),
                 )  # fmt: skip
             else:
                 raise f.fail(("intrinsics",), "intrinsics need a pose or extrinsics section")
@@ -124,7 +103,7 @@ def parse_calibration(data: Any, locations: Locations) -> Calibration:
                 raise
             raise f.fail(("intrinsics",), str(error)) from None
     if "homography" in top:
-        homography = f.numbers(top, (), "homography", (3, 3))
+        homography = f.array(top, (), "homography", (3, 3))
         if abs(np.linalg.det(homography)) < 1e-15:
             raise f.fail(("homography",), "the homography is singular")
     elif camera is not None:
@@ -143,8 +122,8 @@ def parse_calibration(data: Any, locations: Locations) -> Calibration:
             board = Checkerboard(
                 f.whole(b, ("board",), "columns"),
                 f.whole(b, ("board",), "rows"),
-                f.number(b, ("board",), "square_m", True),
-                tuple(f.numbers(b, ("board",), "origin_m", (2,))),
+                f.number(b, ("board",), "square_m", positive=True),
+                tuple(f.array(b, ("board",), "origin_m", (2,))),
                 math.radians(f.number(b, ("board",), "yaw_deg")),
             )
         except CalibrationError as error:

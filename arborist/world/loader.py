@@ -26,7 +26,14 @@ from arborist.world.model import (
     WorldObject,
 )
 from arborist.world.placement import Reachable, arm_reachable, place_objects
-from arborist.yamlsource import Locations, YamlSyntaxError, format_path, load_yaml, parse_yaml
+from arborist.yamlsource import (
+    FINITE_NUMBER_MESSAGES,
+    FieldReader,
+    Locations,
+    YamlSyntaxError,
+    load_yaml,
+    parse_yaml,
+)
 
 _TOP = {"name", "description", "table", "workspace", "objects", "bins", "checkerboard", "placement"}
 _OBJECT = {"name", "colour", "mass_g", "shape", "size_m", "height_m", "position_m", "yaw_deg",
@@ -34,69 +41,15 @@ _OBJECT = {"name", "colour", "mass_g", "shape", "size_m", "height_m", "position_
 _BIN = {"name", "position_m", "size_m", "height_m", "colour", "weight"}
 
 
-class _Fields:
+class _Fields(FieldReader[WorldError]):
+    """World-file fields; adds RGB colours and (low, high) ranges."""
+
     def __init__(self, locations: Locations) -> None:
-        self.locations = locations
-
-    def fail(self, path: tuple, message: str) -> WorldError:
-        return WorldError(f"{self.locations.of(path)}: {format_path(path)}: {message}")
-
-    def mapping(self, data: Any, path: tuple, known: set[str]) -> dict:
-        if not isinstance(data, dict):
-            raise self.fail(path, f"expected a mapping, got {type(data).__name__}")
-        for key in data:
-            if key not in known:
-                raise self.fail(
-                    (*path, key), f"unknown field; expected one of {', '.join(sorted(known))}"
-                )
-        return data
-
-    def number(
-        self, data: dict, path: tuple, key: str, *, positive=False, default: Any = ...
-    ) -> float:
-        if key not in data:
-            if default is ...:
-                raise self.fail(path, f"missing field '{key}'")
-            return default
-        value = data[key]
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise self.fail((*path, key), f"expected a finite number, got {value!r}")
-        if positive and value <= 0:
-            raise self.fail((*path, key), f"must be > 0, got {value}")
-        return float(value)
-
-    def numbers(self, data: dict, path: tuple, key: str, n: int, default: Any = ...) -> tuple:
-        if key not in data:
-            if default is ...:
-                raise self.fail(path, f"missing field '{key}'")
-            return default
-        value = data[key]
-        if not isinstance(value, list) or len(value) != n:
-            raise self.fail((*path, key), f"expected a list of {n} numbers, got {value!r}")
-        return tuple(self.number(dict(enumerate(value)), (*path, key), i) for i in range(n))
-
-    def whole(self, data: dict, path: tuple, key: str) -> int:
-        value = self.number(data, path, key)
-        if not value.is_integer():
-            raise self.fail((*path, key), f"expected a whole number, got {value}")
-        return int(value)
-
-    def text(self, data: dict, path: tuple, key: str, default: Any = ...) -> str:
-        if key not in data:
-            if default is ...:
-                raise self.fail(path, f"missing field '{key}'")
-            return default
-        value = data[key]
-        if not isinstance(value, str) or not value.strip():
-            raise self.fail((*path, key), f"expected non-empty text, got {value!r}")
-        return value
+        super().__init__(locations, WorldError, messages=FINITE_NUMBER_MESSAGES)
 
     def rgb(self, data: dict, path: tuple, key: str, default: Any) -> Any:
-        value = self.numbers(data, path, key, 3, None)
+        """Three numbers 0..255 as an int tuple, or `default` when the key is absent."""
+        value = self.vector(data, path, key, 3, None)
         if value is None:
             return default
         if any(not 0 <= v <= 255 for v in value):
@@ -104,7 +57,8 @@ class _Fields:
         return tuple(int(v) for v in value)
 
     def range_(self, data: dict, path: tuple, key: str) -> tuple[float, float]:
-        lo, hi = self.numbers(data, path, key, 2)
+        """Two numbers, low strictly below high."""
+        lo, hi = self.vector(data, path, key, 2)
         if not lo < hi:
             raise self.fail((*path, key), f"low {lo} must be below high {hi}")
         return lo, hi
@@ -116,7 +70,7 @@ def _object(f: _Fields, data: Any, path: tuple, index: int) -> tuple[WorldObject
     shape = f.text(data, path, "shape", "cube")
     if shape not in SHAPES:
         raise f.fail((*path, "shape"), f"expected one of {', '.join(SHAPES)}, got {shape!r}")
-    position = f.numbers(data, path, "position_m", 2, None)
+    position = f.vector(data, path, "position_m", 2, None)
     size = f.number(data, path, "size_m", positive=True)
     gripper = RobotDescription.default().gripper.max_opening_m
     if size > gripper:
@@ -130,7 +84,7 @@ def _object(f: _Fields, data: Any, path: tuple, index: int) -> tuple[WorldObject
         height_m=f.number(data, path, "height_m", positive=True),
         position_m=np.zeros(2) if position is None else np.array(position),
         yaw_rad=math.radians(f.number(data, path, "yaw_deg", default=0.0)),
-        velocity_m_s=np.array(f.numbers(data, path, "velocity_m_s", 2, (0.0, 0.0))),
+        velocity_m_s=np.array(f.vector(data, path, "velocity_m_s", 2, (0.0, 0.0))),
         rgb=f.rgb(data, path, "rgb", None),
     )
     return obj, position is not None
@@ -145,8 +99,8 @@ def parse_world(
     table_data = f.mapping(data.get("table", {}), ("table",), {"centre_m", "size_m", "rgb"})
     default = Table()
     table = Table(
-        f.numbers(table_data, ("table",), "centre_m", 2, default.centre_m),
-        f.numbers(table_data, ("table",), "size_m", 2, default.size_m),
+        f.vector(table_data, ("table",), "centre_m", 2, default.centre_m),
+        f.vector(table_data, ("table",), "size_m", 2, default.size_m),
         f.rgb(table_data, ("table",), "rgb", default.rgb),
     )
     if min(table.size_m) <= 0:
@@ -195,8 +149,8 @@ def parse_world(
         bins.append(
             Bin(
                 name=f.text(item, path, "name", f"bin-{i}"),
-                position_m=f.numbers(item, path, "position_m", 2),
-                size_m=f.numbers(item, path, "size_m", 2),
+                position_m=f.vector(item, path, "position_m", 2),
+                size_m=f.vector(item, path, "size_m", 2),
                 height_m=f.number(item, path, "height_m", positive=True, default=0.04),
                 colour=f.text(item, path, "colour", None),
                 weight=f.text(item, path, "weight", None),
@@ -211,7 +165,7 @@ def parse_world(
         try:
             board = Checkerboard(
                 f.whole(b, path, "columns"), f.whole(b, path, "rows"),
-                f.number(b, path, "square_m", positive=True), f.numbers(b, path, "origin_m", 2),
+                f.number(b, path, "square_m", positive=True), f.vector(b, path, "origin_m", 2),
                 math.radians(f.number(b, path, "yaw_deg", default=0.0)),
             )  # fmt: skip
         except CalibrationError as error:
