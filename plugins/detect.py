@@ -47,6 +47,7 @@ class Detect(Skill):
             )
             self._record_truth(record)
         self.objects = objects
+        self._publish(rig, objects)
         self.feedback_message = f"{len(objects)} object(s): " + ", ".join(
             f"{o['id']} {o['colour']}" for o in objects
         )
@@ -55,6 +56,19 @@ class Detect(Skill):
                 f"found {len(objects)} object(s), expected at least {self.min_objects}"
             )
         return Status.SUCCESS
+
+    def _publish(self, rig, objects: list[dict]) -> None:
+        """Show the detections, and once per run the camera's view pyramid, in the live view."""
+        view = self.view
+        if view is None:
+            return
+        from arborist.view import Detection
+
+        camera = getattr(rig.calibration, "camera", None)
+        if camera is not None and getattr(self, "_camera_shown_in", None) is not view:
+            view.publish_camera(camera)
+            self._camera_shown_in = view
+        view.publish_detections(Detection(tuple(o["position_m"]), o["colour"]) for o in objects)
 
     def _record_truth(self, record: dict) -> None:
         cell = self.cell

@@ -99,6 +99,17 @@ class JointMotion:
         """The planned motion time (without settling), s."""
         return float(self.ends_s[-1])
 
+    def joint_path(self, points_per_segment: int = 24) -> np.ndarray:
+        """The planned joint angles (rad), shape (N, 3): each segment sampled evenly in time,
+        for drawing the path (the live view's trajectory); nothing is sent."""
+        if points_per_segment < 2:
+            raise ValueError(f"points_per_segment must be >= 2, got {points_per_segment}")
+        paths = [
+            segment.sample(np.linspace(0.0, segment.duration, points_per_segment))[0]
+            for segment in self.segments
+        ]
+        return np.concatenate(paths, axis=0)
+
     def _sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         index = int(np.searchsorted(self.ends_s, t, side="right"))
         index = min(index, len(self.segments) - 1)

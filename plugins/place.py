@@ -15,6 +15,7 @@ class Place(MotionSkill):
 
     Verifies the release: on the sim the object must have landed in that bin. Records the
     decision and the outcome (bin, where it was released, placed or not) in the run report.
+    After the release the gain schedule's empty-gripper gains are sent (weigh sent the payload's).
     Fails with "object dropped" when nothing is held on arrival.
     """
 
@@ -70,6 +71,7 @@ class Place(MotionSkill):
                 return Status.RUNNING
             opening = self.jaw_opening()
             if opening < self.min_opening:
+                self.schedule_gains(0.0)  # nothing is held any more: the empty gripper's gains
                 return self.fail(
                     f"object dropped: nothing held on arrival at {self.bin_name} "
                     f"(jaw opening {opening:.2f})",
@@ -77,6 +79,7 @@ class Place(MotionSkill):
                 )
             self.released_at_m = self.tool_m().tolist()
             self.context.robot.open_gripper()
+            self.schedule_gains(0.0)  # released: back to the empty gripper's gains
             travel_s = self.context.description.gripper.travel_time_s
             self.until_s = self.context.now() + travel_s * 1.1 + 0.02
             self.events_before = len(self.cell.events) if self.cell is not None else 0

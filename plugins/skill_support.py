@@ -55,6 +55,11 @@ class Skill(Node):
         return Status.FAILURE
 
     @property
+    def view(self) -> Any:
+        """The run's live view (arborist.view.LiveView) or None; its publish_* never block."""
+        return getattr(self.context, "view", None)
+
+    @property
     def cell(self) -> Any:
         """The simulated cell (arborist.world.cell.Cell) or None on hardware / without a world."""
         return self.context.resources.get("cell")
@@ -65,6 +70,23 @@ class Skill(Node):
         if not absent:
             return ""
         return f"needs the mission section(s) {', '.join(f'{s}:' for s in absent)}"
+
+    def schedule_gains(self, mass_g: float, target: dict[str, Any] | None = None) -> Status:
+        """Send the gain schedule's gains for a held payload of `mass_g` g (0: empty gripper).
+
+        SUCCESS (the entry's class goes to the object's report entry as `gains`), or FAILURE,
+        sending nothing, when no entry of the schedule covers the mass (without a target, the
+        failure is only logged as a warning).
+        """
+        from arborist.tuning.schedule import GainScheduleError, apply_for_payload
+
+        try:
+            entry = apply_for_payload(self.context.robot, mass_g)
+        except GainScheduleError as error:
+            return self.fail(f"no gains for this payload: {error}", target)
+        if target is not None:
+            self.context.report.object(object_id(target))["gains"] = entry
+        return Status.SUCCESS
 
     def jaw_opening(self) -> float:
         """The gripper opening now, 0 closed .. 1 open (a held object stops the jaw in the sim)."""
@@ -88,6 +110,9 @@ class MotionSkill(Skill):
         self.motion = JointMotion(
             self.context.robot, self.context.description, waypoints_rad, **settle
         )
+        view = self.view
+        if view is not None:  # the planned tool path, drawn in the live view
+            view.publish_trajectory(self.context.arm.fk(self.motion.joint_path()))
 
     def follow(self) -> Any:
         """Send this tick's setpoint; the MotionState (done / failed with reason / running)."""

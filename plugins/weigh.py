@@ -15,8 +15,10 @@ class Weigh(PoseMeasurement):
 
     Averages the load-cell torques (N·m) with the arm still, subtracts the tare taken at the
     same pose empty, solves F = J⁻ᵀτ by least squares (arborist.weighing.estimate_mass) and
-    classes the mass with the sorting rules' thresholds. Fails with "object dropped" when the
-    jaw shows nothing held, and when the tare is from another pose.
+    classes the mass with the sorting rules' thresholds, then sends the PID gains of the
+    robot description's gain schedule for that payload (arborist.tuning.schedule; nothing new
+    without a schedule). Fails with "object dropped" when the jaw shows nothing held, when the
+    tare is from another pose, and when no schedule entry covers the mass.
     """
 
     type_name = "weigh"
@@ -65,4 +67,4 @@ class Weigh(PoseMeasurement):
         )
         if weight.weight_class is None and rules is not None:
             return self.fail(f"mass {weight.mass_g:.1f} g is in no weight class", target)
-        return Status.SUCCESS
+        return self.schedule_gains(weight.mass_g, target)

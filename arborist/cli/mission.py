@@ -8,11 +8,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
 EXIT_INVALID = 2
 EXIT_ERROR = 3
+NO_VIEW_ENV = "ARBORIST_NO_VIEW"
+"""Set (not '' or '0'), `arborist run` opens no live view; the pytest plugin sets it."""
+
+
+def view_wanted(flag: bool) -> bool:
+    """Whether `arborist run` opens the live view: --no-view not given and ARBORIST_NO_VIEW
+    unset, empty or '0'."""
+    return flag and os.environ.get(NO_VIEW_ENV, "").strip() in ("", "0")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -32,7 +41,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--report", type=Path, help="run report path (default runs/<mission>-<seed>.json)"
     )
-    run.add_argument("--no-view", dest="view", action="store_false", help="no live meshcat view")
+    run.add_argument(
+        "--no-view",
+        dest="view",
+        action="store_false",
+        help=f"no live meshcat view (also when {NO_VIEW_ENV} is set to anything but 0)",
+    )
     run.set_defaults(handler=_run, realtime=False)
 
     validate = subparsers.add_parser("validate", help="check a mission; list every error")
@@ -87,10 +101,11 @@ def _validate(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from arborist.mission import default_registry, run_mission
     from arborist.mission.terminal import TerminalView
+    from arborist.view import run_files
 
     registry = default_registry()
     _warn_problems(registry)
-    view = TerminalView()
+    terminal = TerminalView()
     result = run_mission(
         args.mission,
         device=args.device,
@@ -98,8 +113,9 @@ def _run(args: argparse.Namespace) -> int:
         seed=args.seed,
         realtime=args.realtime,
         report_path=args.report,
-        observers=[view],
-        view=args.view,
+        observers=[terminal],
+        view=view_wanted(args.view),
+        record=True,
         registry=registry,
     )
     if result.issues:
@@ -115,6 +131,8 @@ def _run(args: argparse.Namespace) -> int:
     for problem in report.errors if not result.issues else []:
         print(f"arborist: {problem}", file=sys.stderr)
     print(f"report: {result.report_path}", file=stream)
+    if not result.issues and run_files(result.report_path).tree.is_file():
+        print(f"replay: arborist replay {result.report_path}", file=stream)
     return result.exit_code
 
 

@@ -24,6 +24,8 @@ from arborist.mission.registry import (
 from arborist.mission.report import OUTCOMES, RunReport
 from arborist.mission.run import (
     EXIT_CODES,
+    Connector,
+    MissionRun,
     RunResult,
     TickObserver,
     TickSnapshot,
@@ -39,11 +41,13 @@ __all__ = [
     "ENTRY_POINT_GROUP",
     "EXIT_CODES",
     "OUTCOMES",
+    "Connector",
     "Context",
     "ErrorCollector",
     "InvalidMissionError",
     "Issue",
     "Mission",
+    "MissionRun",
     "NodeSpec",
     "NodeType",
     "PluginError",

@@ -22,7 +22,9 @@ if TYPE_CHECKING:
 class Context:
     """What a node can reach. `robot` is None when a tree is built only to be shown.
 
-    `view` is False when the user asked for no live view (`arborist run --no-view`).
+    `view` is the run's live view (an arborist.view.LiveView) or None (`arborist run
+    --no-view`, library runs, tests). Its publish_* methods never block; skills publish what
+    helps a watcher (detections, the planned tool path) only when it is not None.
     """
 
     mission: Mission
@@ -32,7 +34,7 @@ class Context:
     seed: int = 0
     sections: dict[str, Any] = field(default_factory=dict)
     resources: dict[str, Any] = field(default_factory=dict)
-    view: bool = True
+    view: Any = None
     tick_hooks: list[Callable[[], None]] = field(default_factory=list)
     """Called before every tree tick (e.g. a simulated world catching up with the robot)."""
     _arm: Any = None

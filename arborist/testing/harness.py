@@ -8,7 +8,7 @@
     h.assert_statuses("grasp", [RUNNING, ..., SUCCESS])
     h.assert_visited(["detect", "approach", "grasp"])
 
-The harness runs the engine's own pieces (validation, section builders, the Runner, the safe
+The harness drives the engine's own `MissionRun` (connect, section builders, ticking, the safe
 shutdown and the run report) exactly as `arborist run` does, but lets the test stop between
 ticks, script the world and the device, and read what every node did. Ticks happen at the
 mission's rate_hz in robot time; the mission's timeout_s still applies.
@@ -17,7 +17,6 @@ mission's rate_hz in robot time; the mission's timeout_s still applies.
 from __future__ import annotations
 
 import math
-import traceback
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,16 +26,14 @@ import py_trees
 from py_trees.common import Status
 
 from arborist.mission import (
-    Context,
     InvalidMissionError,
+    MissionRun,
     Registry,
-    RunReport,
     RunResult,
     TickObserver,
     validate_mission,
 )
 from arborist.mission.errors import suggest
-from arborist.mission.run import Runner, _error_reason, _is_device_error, _shut_down
 from arborist.testing.assertions import MissionAssertionError, MissionAssertions
 from arborist.testing.faults import DeviceFaults
 from arborist.testing.patterns import as_status, collapse
@@ -71,8 +68,13 @@ class MissionHarness(MissionAssertions):
     report is written when the run ends (none by default). robot: an already connected Robot
     (the caller closes it). device_options: extra `arborist.drivers.connect` options (e.g.
     {"motion": "instant"} on the mock). observers: tick observers, as for run_mission.
+    record / view: also write the tree log and telemetry beside the report / open a live
+    meshcat view, as `arborist run` does (both need report_path; off by default, so tests start
+    no server).
 
-    Raises InvalidMissionError (listing every issue) for a mission that does not validate.
+    Raises InvalidMissionError (listing every issue) for a mission that does not validate, and
+    whatever fails while connecting or building (the arm held, the report written if it has a
+    path, the robot it opened closed).
     """
 
     def __init__(
@@ -88,57 +90,47 @@ class MissionHarness(MissionAssertions):
         device_options: dict[str, Any] | None = None,
         observers: Iterable[TickObserver] = (),
         view: bool = False,
+        record: bool = False,
     ):
         loaded, issues = validate_mission(Path(mission), registry, world=world)
         if issues:
             raise InvalidMissionError(issues)
         self.mission = loaded
-        self.device = device
         self.seed = seed
         self.report_path = Path(report_path) if report_path is not None else None
-        self.report = RunReport(loaded.name, device, seed, clock=lambda: 0.0)
-        self.outcome = "running"
-        self.reason = ""
         self._end_s: float | None = None
-        self._observers = list(observers)
         self._triggers: list[_Trigger] = []
-        self._owns_robot = robot is None
-        if robot is None:
-            from arborist.drivers import connect
-
-            robot = connect(
-                device, robot=loaded.robot, seed=seed, realtime=False, **(device_options or {})
-            )
-        self.robot = robot
-        self.device = self.report.device = getattr(robot, "kind", device)
+        # The robot stays open after the run ends, until close(), so a test can read it.
+        self._run = MissionRun(
+            loaded,
+            device=device,
+            seed=seed,
+            report_path=self.report_path,
+            observers=observers,
+            view=view,
+            record=record,
+            robot=robot,
+            device_options=device_options,
+            keep_robot_open=True,
+        )
+        self.report = self._run.report
         try:
-            self.report.clock = robot.now
-            self.start_s = float(robot.now())
-            self.report.start_s = self.start_s
-            self.context = Context(
-                mission=loaded,
-                description=loaded.robot,
-                report=self.report,
-                robot=robot,
-                seed=seed,
-                sections=dict(loaded.sections),
-                view=view,
-            )
-            for name, section in loaded.registry.sections().items():
-                if section.build is not None and name in loaded.sections:
-                    self.context.resources[name] = section.build(
-                        loaded.sections[name], self.context
-                    )
-            self.runner = Runner(loaded, self.context, self._observers)
-            self.runner.seed_blackboard()
-            self.runner.root.setup_with_descendants()
-            self.recorder = VisitRecorder(self.runner.root)
-            self.device_faults = DeviceFaults(robot, self.start_s)
-            self.world_script = WorldScript(self.context, self.start_s)
-        except BaseException:
-            if self._owns_robot:
-                robot.close()
+            self._run.start()
+        except BaseException as error:
+            if isinstance(error, Exception):
+                self._run.fail(error)
+            else:
+                self._run.finish("interrupted", "interrupted while starting the run")
+            self._run.close()
             raise
+        self.robot = self._run.robot
+        self.device = self.report.device = getattr(self.robot, "kind", device)
+        self.start_s = self._run.start_s
+        self.context = self._run.context
+        self.runner = self._run.runner
+        self.recorder = VisitRecorder(self.runner.root)
+        self.device_faults = DeviceFaults(self.robot, self.start_s)
+        self.world_script = WorldScript(self.context, self.start_s)
 
     # ------------------------------------------------------------------ state
     @property
@@ -147,9 +139,19 @@ class MissionHarness(MissionAssertions):
         return self.runner.root
 
     @property
+    def outcome(self) -> str:
+        """The run's outcome: 'running' until it ends, then success, failure, timeout, ..."""
+        return self._run.outcome
+
+    @property
+    def reason(self) -> str:
+        """Why the run ended ('' while running or on success)."""
+        return self._run.reason
+
+    @property
     def done(self) -> bool:
         """Whether the run has ended (any outcome)."""
-        return self.outcome != "running"
+        return self._run.finished
 
     @property
     def ticks(self) -> int:
@@ -171,7 +173,7 @@ class MissionHarness(MissionAssertions):
     @property
     def result(self) -> RunResult:
         """The run as run_mission would return it (outcome 'running' until it ends)."""
-        return RunResult(self.outcome, self.reason, self.report, self.report_path, [], self.mission)
+        return self._run.result
 
     def resource(self, name: str) -> Any:
         """A resource a section builder made (e.g. 'world'); KeyError lists what exists."""
@@ -237,7 +239,7 @@ class MissionHarness(MissionAssertions):
 
     def _step(self) -> None:
         try:
-            status = self.runner.tick()
+            status = self._run.tick()
         except KeyboardInterrupt:
             # Stop the arm and write the report as `arborist run` does, then let pytest stop too.
             self._record_partial_tick()
@@ -249,17 +251,14 @@ class MissionHarness(MissionAssertions):
             return
         self.recorder.record(self.ticks, self.time_s, self.runner.counts)
         self._fire_triggers()
-        if status is Status.SUCCESS:
-            self._finish("success", "")
-        elif status is Status.FAILURE:
-            self._finish("failure", self.runner.failure_reason())
-        elif self.time_s >= self.mission.timeout_s:
-            self._finish("timeout", f"still running after timeout_s = {self.mission.timeout_s:g} s")
-        else:
-            try:
-                self.robot.sleep(self.period_s)
-            except Exception as error:
-                self._record(error)
+        ended = self._run.verdict(status)
+        if ended is not None:
+            self._finish(*ended)
+            return
+        try:
+            self.robot.sleep(self.period_s)
+        except Exception as error:
+            self._record(error)
 
     def _record_partial_tick(self) -> None:
         """What the nodes did in a tick cut short by an exception (the Runner counted it)."""
@@ -269,32 +268,27 @@ class MissionHarness(MissionAssertions):
             time_s = float("nan")
         self.recorder.record(self.ticks + 1, time_s, self.runner.counts)
 
-    def _record(self, error: Exception) -> None:
-        self.report.extra["error_type"] = type(error).__name__
-        self.report.extra["device_error"] = _is_device_error(error)
-        self.report.extra["traceback"] = traceback.format_exc()
-        self._finish("error", _error_reason(error))
-
-    def _finish(self, outcome: str, reason: str) -> None:
-        """End the run as run_mission does: stop nodes, hold the arm, fill in, write the report."""
-        self.outcome, self.reason = outcome, reason
-        self.report.outcome, self.report.reason = outcome, reason
+    def _freeze_clock(self) -> None:
         try:
             self._end_s = float(self.robot.now()) - self.start_s
         except Exception:  # a dead device must not hide the outcome
             self._end_s = float("nan")
-        # The robot stays open until close(), so a test can read the final state.
-        _shut_down(self.runner, self.robot, False, outcome, self.report, self._observers)
-        if self.report_path is not None:
-            self.report.write(self.report_path)
+
+    def _record(self, error: Exception) -> None:
+        self._freeze_clock()
+        self._run.fail(error)
+
+    def _finish(self, outcome: str, reason: str) -> None:
+        """End the run as run_mission does: stop nodes, hold the arm, fill in, write the report."""
+        self._freeze_clock()
+        self._run.finish(outcome, reason)
 
     def close(self) -> None:
         """End an unfinished run (nodes stopped, arm held, report written) and close the robot
         the harness opened; idempotent."""
         if not self.done:
             self._finish("interrupted", f"the test ended the run at tick {self.ticks}")
-        if self._owns_robot:
-            self.robot.close()
+        self._run.close()
 
     def __enter__(self) -> MissionHarness:
         return self

@@ -10,10 +10,15 @@ write their JSON run report under the test's tmp_path, and when the test fails, 
 each run (outcome, the last node statuses, the last report entries) is added to pytest's
 failure report as an "arborist" section. The plugin imports the engine only when a test asks
 for the fixture, so it costs nothing in other test suites.
+
+Under pytest, `arborist run` opens no live meshcat view (the plugin sets ARBORIST_NO_VIEW=1,
+which subprocesses inherit, unless it is already set): a test suite starts no view server and
+no browser port, as if every run had --no-view. Set ARBORIST_NO_VIEW=0 to have one.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -24,6 +29,12 @@ if TYPE_CHECKING:
     from arborist.testing.harness import MissionHarness
 
 HARNESSES = pytest.StashKey[list]()
+NO_VIEW_ENV = "ARBORIST_NO_VIEW"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Turn the CLI's live view off for the test session (see the module doc)."""
+    os.environ.setdefault(NO_VIEW_ENV, "1")
 
 
 @pytest.fixture
