@@ -20,14 +20,14 @@ def _packages() -> list[str]:
     for package, folder in PACKAGE_DIRS.items():
         found.append(package)
         found.extend(f"{package}.{sub}" for sub in find_packages(folder))
-    return found
+    return [*found, "arborist.data"]  # robot descriptions: a data-only folder
 
 
 setup(
     packages=_packages(),
     package_dir=PACKAGE_DIRS,
     include_package_data=True,
-    package_data={"arborist": ["data/*.yaml", "data/*.json", "drivers/protocol.yaml"]},
+    package_data={"arborist.data": ["*.yaml"], "arborist.drivers": ["protocol.yaml"]},
     rust_extensions=[
         RustExtension(
             "arborist._firmware",
