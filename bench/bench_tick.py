@@ -1,11 +1,16 @@
-"""Tree tick overhead of a sort-shaped mission on the mock device (target <= 50 µs per tick).
+"""Tree tick overhead of the sort mission on the mock device (target <= 50 µs per tick).
 
-    python bench/bench_tick.py [MISSION] [--runs N]
+    python bench/bench_tick.py [MISSION] [--runs N] [--device mock|sim]
 
-Prints the mean and 95th-percentile time of one tree tick (py_trees traversal, node updates,
-status counting; no observers) and of one whole loop step (tick + robot.sleep on the mock).
-MISSION defaults to missions/examples/sort_shaped.yaml; point it at missions/sort.yaml once
-the robot skills exist.
+Runs the whole mission (default missions/sort.yaml) through the engine's public run API,
+MissionRun, as `arborist run` does, and times every tick. A tick's time splits into:
+- node work: the leaves' initialise/update/terminate (the skills' own work: rendering and
+  reading a camera frame, planning a trajectory, sending setpoints), timed per call;
+- tick hooks: the simulated world kept in step with the robot (sim and mock only);
+- the engine's overhead: everything else (py_trees traversal of composites and decorators,
+  status bookkeeping, blackboard access through ports, the runner's per-node counts).
+The target applies to the overhead; the whole tick is printed beside it, with its median and
+p95, so a slow skill shows up as what it is.
 """
 
 from __future__ import annotations
@@ -14,85 +19,104 @@ import argparse
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
-from py_trees.common import Status
-
-from arborist.drivers import connect
-from arborist.mission import Context, RunReport, default_registry, validate_mission
-from arborist.mission.run import Runner
+from arborist.mission import MissionRun, default_registry, validate_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_US = 50.0
 
 
-def _registry():
-    registry = default_registry()
-    if registry.get("wait") is None:  # installed metadata predates the entry points
-        import importlib.metadata
-        import tomllib
+class Stopwatch:
+    """Accumulates the time spent inside wrapped callables during one tick."""
 
-        project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-        for name, value in project["entry-points"]["arborist.plugins"].items():
-            entry = importlib.metadata.EntryPoint(name, value, "arborist.plugins")
-            registry.register(entry.load(), name)
-        print("note: plugins loaded from pyproject.toml (run pip install -e . to refresh)")
-    return registry
+    def __init__(self) -> None:
+        self.spent_s = 0.0
 
-
-def bench(mission_path: Path, runs: int) -> tuple[list[float], list[float]]:
-    mission, issues = validate_mission(mission_path, _registry())
-    if issues:
-        sys.exit("\n".join(str(i) for i in issues))
-    tick_s: list[float] = []
-    step_s: list[float] = []
-    for seed in range(runs):
-        robot = connect("mock", robot=mission.robot, seed=seed)
-        context = Context(
-            mission,
-            mission.robot,
-            RunReport(mission.name, "mock", seed, robot.now),
-            robot=robot,
-            seed=seed,
-        )
-        runner = Runner(mission, context, [])
-        runner.seed_blackboard()
-        runner.root.setup_with_descendants()
-        period_s = 1.0 / mission.rate_hz
+    def wrap(self, function: Callable) -> Callable:
         clock = time.perf_counter
-        while True:
+
+        def timed(*args, **kwargs):
             start = clock()
-            status = runner.tick()
-            ticked = clock()
-            if status is not Status.RUNNING:
-                break
-            robot.sleep(period_s)
-            tick_s.append(ticked - start)
-            step_s.append(clock() - start)
-        robot.close()
-    return tick_s, step_s
+            try:
+                return function(*args, **kwargs)
+            finally:
+                self.spent_s += clock() - start
+
+        return timed
+
+
+def instrument(run: MissionRun, nodes: Stopwatch, hooks: Stopwatch) -> None:
+    """Time every leaf's lifecycle calls and every tick hook of a started run."""
+    for node in run.runner.root.iterate():
+        if not node.children:
+            for name in ("initialise", "update", "terminate"):
+                setattr(node, name, nodes.wrap(getattr(node, name)))
+    run.context.tick_hooks[:] = [hooks.wrap(hook) for hook in run.context.tick_hooks]
+
+
+def bench(mission_path: Path, runs: int, device: str) -> dict[str, list[float]]:
+    """Per-tick samples (s) of the whole tick, the node work, the hooks and the overhead."""
+    mission, issues = validate_mission(mission_path, default_registry())
+    if issues:
+        sys.exit("\n".join(str(issue) for issue in issues))
+    samples: dict[str, list[float]] = {"tick": [], "nodes": [], "hooks": [], "overhead": []}
+    clock = time.perf_counter
+    for seed in range(runs):
+        with MissionRun(mission, device=device, seed=seed) as run:
+            run.start()
+            nodes, hooks = Stopwatch(), Stopwatch()
+            instrument(run, nodes, hooks)
+            while True:
+                nodes.spent_s = hooks.spent_s = 0.0
+                start = clock()
+                status = run.tick()
+                total = clock() - start
+                samples["tick"].append(total)
+                samples["nodes"].append(nodes.spent_s)
+                samples["hooks"].append(hooks.spent_s)
+                samples["overhead"].append(total - nodes.spent_s - hooks.spent_s)
+                ended = run.verdict(status)
+                if ended is not None:
+                    result = run.finish(*ended)
+                    break
+                run.robot.sleep(run.period_s)
+            if result.outcome != "success":
+                sys.exit(f"seed {seed}: the mission ended '{result.outcome}': {result.reason}")
+    return samples
 
 
 def _figures(samples: list[float]) -> str:
     us = sorted(s * 1e6 for s in samples)
     p95 = us[int(0.95 * (len(us) - 1))]
-    return f"mean {statistics.fmean(us):7.1f} µs   p95 {p95:7.1f} µs   ({len(us)} ticks)"
+    return (
+        f"mean {statistics.fmean(us):7.1f} µs   median {statistics.median(us):6.1f} µs   "
+        f"p95 {p95:7.1f} µs"
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "mission", nargs="?", type=Path, default=ROOT / "missions/examples/sort_shaped.yaml"
-    )
-    parser.add_argument("--runs", type=int, default=20, help="whole missions to run (default 20)")
+    parser.add_argument("mission", nargs="?", type=Path, default=ROOT / "missions/sort.yaml")
+    parser.add_argument("--runs", type=int, default=5, help="whole missions, seeds 0..N-1")
+    parser.add_argument("--device", default="mock", choices=("mock", "sim"))
     args = parser.parse_args()
-    tick_s, step_s = bench(args.mission, args.runs)
-    print(f"mission: {args.mission}")
-    print(f"tree tick            {_figures(tick_s)}")
-    print(f"tick + mock sleep    {_figures(step_s)}")
-    mean_us = statistics.fmean(tick_s) * 1e6
+    samples = bench(args.mission, args.runs, args.device)
+    print(
+        f"mission: {args.mission} on '{args.device}', {args.runs} runs, "
+        f"{len(samples['tick'])} ticks"
+    )
+    print(f"whole tick           {_figures(samples['tick'])}")
+    print(f"  node work (leaves) {_figures(samples['nodes'])}")
+    print(f"  tick hooks (world) {_figures(samples['hooks'])}")
+    print(f"  engine overhead    {_figures(samples['overhead'])}")
+    mean_us = statistics.fmean(samples["overhead"]) * 1e6
     verdict = "meets" if mean_us <= TARGET_US else "MISSES"
-    print(f"target <= {TARGET_US:.0f} µs per tree tick: {verdict} ({mean_us:.1f} µs)")
+    print(
+        f"target <= {TARGET_US:.0f} µs engine overhead per tick (mean): {verdict} "
+        f"({mean_us:.1f} µs)"
+    )
 
 
 if __name__ == "__main__":
