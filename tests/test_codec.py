@@ -171,8 +171,6 @@ def _floats(fields: dict) -> dict:
 
 
 def _vectors() -> list[dict]:
-    if not VECTORS.is_file():
-        pytest.skip("firmware/protocol/vectors.json not written yet")
     return json.loads(VECTORS.read_text())
 
 

@@ -23,6 +23,7 @@ from arborist.testing import (
     HarnessError,
     MissionAssertionError,
     MissionHarness,
+    UnsupportedFaultError,
     as_status,
     collapse,
     matches,
@@ -426,9 +427,8 @@ def test_trigger_arguments_are_checked(harness, arm_mission):
 
 
 def test_faults_needing_the_mock_are_refused_on_the_sim(harness, arm_mission):
-    pytest.importorskip("arborist._firmware")
     h = harness(arm_mission, device="sim")
-    with pytest.raises(NotImplementedError, match="'stuck_joint' needs the mock device"):
+    with pytest.raises(UnsupportedFaultError, match="'stuck_joint' needs the mock device"):
         h.device_faults.stuck_joint(0)
     with pytest.raises(ValueError, match="at_s: expected a finite time >= 0 s"):
         h.device_faults.lose_device(at_s=-1)

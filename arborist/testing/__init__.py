@@ -28,6 +28,7 @@ from typing import Any
 
 _EXPORTS = {
     "DeviceFaults": "arborist.testing.faults",
+    "UnsupportedFaultError": "arborist.testing.faults",
     "FaultyTransport": "arborist.testing.faults",
     "HarnessError": "arborist.testing.harness",
     "MissionAssertionError": "arborist.testing.assertions",

@@ -14,9 +14,13 @@ from typing import Any
 
 from arborist.drivers import DeviceDisconnected, DeviceTimeout
 
-__all__ = ["DeviceFaults", "FaultyTransport", "ScheduledFault"]
+__all__ = ["DeviceFaults", "FaultyTransport", "ScheduledFault", "UnsupportedFaultError"]
 
 SIM_KINDS = ("unplug", "timeout")
+
+
+class UnsupportedFaultError(ValueError):
+    """The scripted fault does not exist on this device (most need the mock)."""
 
 
 @dataclass
@@ -94,7 +98,7 @@ class DeviceFaults:
 
     def _mock(self, kind: str, at_s: float | None, **options: Any) -> Any:
         if self.robot.kind != "mock":
-            raise NotImplementedError(
+            raise UnsupportedFaultError(
                 f"fault '{kind}' needs the mock device (this harness runs on "
                 f"'{self.robot.kind}'); on the sim only lose_device and device_timeout exist"
             )
