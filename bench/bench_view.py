@@ -1,20 +1,27 @@
 """Benchmark of the live view: scene updates per second, and the control loop with the view on/off.
 
-    python bench/bench_view.py [--seconds 3] [--rounds 7] [--rate 60] [--device mock|sim]
-                               [--no-browser]
+    python bench/bench_view.py [--seconds 3] [--rounds 15] [--loop-seconds 0.5] [--rate 60]
+                               [--device mock|sim] [--no-browser] [--scene-here]
 
 1. Scene updates/s sustained: a real meshcat server (and, when chromium is installed, a headless
    browser connected to it, so every command also goes out over the websocket); each update moves
    the arm and recolours one tree node. Target >= 60 updates/s.
 2. Control-loop rate: a mission-shaped loop (tick a 20-node py_trees tree, read the robot status,
    send a setpoint, step 1 ms of robot time, build the tick snapshot) on the device, as fast as it
-   goes, with a no-op tick observer (view off) and the LiveView (view on, 60 Hz cap). Target:
-   <= 5 % loss of loop rate. Also printed: the view's frames/s meanwhile.
+   goes, with a no-op tick observer (view off) and the LiveView (view on, 60 Hz cap). Rounds
+   run off, on and an A/A control (a second no-op observer) back to back in rotating order; the
+   loss is the median of the per-round losses (quartiles printed as the spread), and the
+   control's median "loss" shows the noise floor of that figure. Target: <= 5 % loss of loop
+   rate. Also printed: the view's frames/s meanwhile and its CPU cost in this process per frame
+   drawn (the observer on the loop's thread plus any publisher thread). `--scene-here` runs the
+   Scene in this process on a publisher thread (the design before the feeder owned it), for
+   comparison.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import shutil
@@ -22,6 +29,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 import numpy as np
@@ -29,7 +37,7 @@ import py_trees
 
 from arborist.robot import RobotDescription
 from arborist.view import LiveView, TreeLayout
-from arborist.view.backend import MeshcatSink
+from arborist.view.backend import MeshcatSink, RecordingSink
 from arborist.view.scene import Scene
 
 
@@ -142,55 +150,153 @@ def control_loop(robot, seconds: float, observers: list) -> float:
     return n / (time.perf_counter() - start)
 
 
+def _other_threads_cpu_s() -> float:
+    """CPU time (s) of this process's threads other than the caller's (the view's, if any)."""
+    me = threading.get_ident()
+    total = 0.0
+    for thread in threading.enumerate():
+        if thread.ident is not None and thread.ident != me:
+            with contextlib.suppress(OSError):
+                total += time.clock_gettime(time.pthread_getcpuclockid(thread.ident))
+    return total
+
+
+def _timed_loop(robot, seconds: float, observer) -> tuple[float, int]:
+    """Run the loop with `observer` timed: (CPU s spent in it and its timing, calls)."""
+    spent = [0.0, 0]
+
+    def timed(snapshot) -> None:
+        begin = time.thread_time()
+        observer(snapshot)
+        spent[0] += time.thread_time() - begin
+        spent[1] += 1
+
+    control_loop(robot, seconds, [timed])
+    return spent[0], spent[1]
+
+
+def view_cost(robot, view: LiveView, seconds: float, parts: int = 5) -> tuple[float, float, float]:
+    """The view's in-process CPU cost while the loop runs flat out.
+
+    Returns (µs of CPU per frame drawn, µs per observer call, frames drawn/s): the CPU the
+    observer takes on the loop's thread (less the timing's own cost, measured on an observer
+    that only keeps the snapshot, in alternating parts) plus what any other thread of this
+    process (a publisher thread) uses, per frame the view drew; medians over `parts` parts.
+    """
+    kept: list = [None]
+
+    def keep(snapshot) -> None:  # the view keeps the last snapshot: freeing the one before
+        kept[0] = snapshot  # falls in its timed window, so it falls in the baseline's too
+
+    per_frame, per_call, rates = [], [], []
+    for _ in range(parts):
+        overhead_s, calls = _timed_loop(robot, seconds / parts, keep)
+        per_call_overhead_s = overhead_s / max(1, calls)
+        view.flush()
+        frames, others = view.stats.frames, _other_threads_cpu_s()
+        start = time.perf_counter()
+        spent_s, calls = _timed_loop(robot, seconds / parts, view)
+        view.flush()
+        elapsed = time.perf_counter() - start
+        drawn = max(1, view.stats.frames - frames)
+        observer_s = spent_s - calls * per_call_overhead_s
+        cpu_s = observer_s + _other_threads_cpu_s() - others
+        per_frame.append(1e6 * cpu_s / drawn)
+        per_call.append(1e6 * observer_s / max(1, calls))
+        rates.append(drawn / elapsed)
+    return statistics.median(per_frame), statistics.median(per_call), statistics.median(rates)
+
+
+def _quartiles(values: list[float]) -> list[float]:
+    return statistics.quantiles(values, n=4) if len(values) >= 2 else [values[0]] * 3
+
+
 def bench_loop(
-    device: str, seconds: float, rounds: int, rate_hz: float
-) -> tuple[float, float, float, float]:
-    """Loop rates with the view off and on, the paired loss, and the view's frames/s meanwhile.
+    device: str, seconds: float, rounds: int, rate_hz: float, scene_here: bool = False
+) -> dict[str, float]:
+    """Loop rates with the view off and on, the paired loss, and the view's costs meanwhile.
 
     Both sides have a tick observer, since `arborist run` always has one (the terminal view):
-    off, a no-op observer; on, the LiveView. Rounds alternate off/on and the loss is the median
-    of the per-pair losses, so that both sides share the noise of other processes on the cores.
+    off, a no-op observer; on, the LiveView; ctl, a second no-op observer (an A/A control: its
+    "loss" against off is the noise floor). Each round runs the three back to back, in rotating
+    order so slow drifts of the machine's load cancel, and the loss is the median of the
+    per-round losses, with their quartiles as the spread: other processes on the cores hit the
+    parts of a round alike, but not every round alike.
     """
     from arborist.drivers import connect
 
     def no_view(snapshot) -> None:
         return None
 
-    off, on, fps = [], [], []
-    view = LiveView(rate_hz=rate_hz)
+    def control(snapshot) -> None:  # a second no-op: the A/A control shows the noise floor
+        return None
+
+    off, on, ctl, fps = [], [], [], []
+    if scene_here:
+        view = LiveView(rate_hz=rate_hz, sink_factory=lambda: RecordingSink(keep_commands=False))
+    else:
+        view = LiveView(rate_hz=rate_hz)
     view.start()
     try:
         with connect(device) as robot:
             control_loop(robot, 0.3, [no_view])  # warm up
             control_loop(robot, 0.3, [view])
-            for _ in range(rounds):
-                off.append(control_loop(robot, seconds, [no_view]))
-                frames = view.stats.frames
-                start = time.perf_counter()
-                on.append(control_loop(robot, seconds, [view]))
-                fps.append((view.stats.frames - frames) / (time.perf_counter() - start))
+            for k in range(rounds):
+                order = ("off", "on", "ctl")[k % 3 :] + ("off", "on", "ctl")[: k % 3]
+                for side in order:
+                    if side == "off":
+                        off.append(control_loop(robot, seconds, [no_view]))
+                    elif side == "ctl":
+                        ctl.append(control_loop(robot, seconds, [control]))
+                    else:
+                        frames = view.stats.frames
+                        start = time.perf_counter()
+                        on.append(control_loop(robot, seconds, [view]))
+                        elapsed = time.perf_counter() - start
+                        fps.append((view.stats.frames - frames) / elapsed)
+            per_frame_us, per_call_us, cost_fps = view_cost(robot, view, 4.0)
         view.flush()
         stats = view.stats
         print(
-            f"  view: {stats.published} snapshots published, {stats.frames} frames, "
+            f"  view: {stats.published} values published, {stats.frames} frames, "
             f"{stats.messages} meshcat commands, {stats.coalesced} coalesced, error={stats.error}"
         )
         print(f"  rounds, off: {[round(x) for x in off]}")
         print(f"  rounds, on:  {[round(x) for x in on]}")
+        print(f"  rounds, ctl: {[round(x) for x in ctl]}")
     finally:
         view.close()
-    loss = statistics.median(100.0 * (a - b) / a for a, b in zip(off, on, strict=True))
-    return statistics.median(off), statistics.median(on), loss, statistics.median(fps)
+    losses = [100.0 * (a - b) / a for a, b in zip(off, on, strict=True)]
+    noise = [100.0 * (a - b) / a for a, b in zip(off, ctl, strict=True)]
+    quartiles = _quartiles(losses)
+    noise_quartiles = _quartiles(noise)
+    return {
+        "off": statistics.median(off),
+        "on": statistics.median(on),
+        "loss": statistics.median(losses),
+        "loss_q1": quartiles[0],
+        "loss_q3": quartiles[2],
+        "noise": statistics.median(noise),
+        "noise_q1": noise_quartiles[0],
+        "noise_q3": noise_quartiles[2],
+        "fps": statistics.median(fps),
+        "per_frame_us": per_frame_us,
+        "per_call_us": per_call_us,
+        "cost_fps": cost_fps,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0, help="scene update measurement")
-    parser.add_argument("--loop-seconds", type=float, default=1.0, help="per loop round")
-    parser.add_argument("--rounds", type=int, default=7, help="off/on rounds of the loop")
+    parser.add_argument("--loop-seconds", type=float, default=0.5, help="per half round")
+    parser.add_argument("--rounds", type=int, default=15, help="off/on rounds of the loop")
     parser.add_argument("--device", default=None, help="mock or sim (default: sim if built)")
     parser.add_argument("--no-browser", action="store_true", help="measure without chromium")
     parser.add_argument("--rate", type=float, default=60.0, help="the view's frame cap, Hz")
+    parser.add_argument(
+        "--scene-here", action="store_true", help="run the Scene in this process (comparison)"
+    )
     args = parser.parse_args(argv)
     description = RobotDescription.default()
     device = args.device
@@ -208,12 +314,28 @@ def main(argv: list[str] | None = None) -> int:
     rate = bench_updates(description, args.seconds, not args.no_browser)
     print(f"  scene updates/s: {rate:.0f}   (target >= 60)  {'OK' if rate >= 60 else 'MISSED'}")
 
-    print(f"2. control-loop rate on the '{device}' device, view off vs on ({args.rate:g} Hz cap)")
-    off, on, loss, fps = bench_loop(device, args.loop_seconds, args.rounds, args.rate)
-    print(f"  loop rate, view off: {off:.0f} iterations/s")
-    print(f"  loop rate, view on:  {on:.0f} iterations/s")
-    print(f"  loss: {loss:.1f} %   (target <= 5 %)  {'OK' if loss <= 5.0 else 'MISSED'}")
-    print(f"  view frames/s while the loop ran flat out: {fps:.0f} (cap {args.rate:g})")
+    where = "this process, publisher thread" if args.scene_here else "feeder process"
+    print(
+        f"2. control-loop rate on the '{device}' device, view off vs on ({args.rate:g} Hz cap, "
+        f"scene in the {where})"
+    )
+    r = bench_loop(device, args.loop_seconds, args.rounds, args.rate, args.scene_here)
+    print(f"  loop rate, view off: {r['off']:.0f} iterations/s (median of {args.rounds} rounds)")
+    print(f"  loop rate, view on:  {r['on']:.0f} iterations/s")
+    verdict = "OK" if r["loss"] <= 5.0 else "MISSED"
+    print(
+        f"  loss: {r['loss']:.1f} % median of paired rounds, quartiles {r['loss_q1']:.1f} .. "
+        f"{r['loss_q3']:.1f} %   (target <= 5 %)  {verdict}"
+    )
+    print(
+        f"  A/A control, no-op vs no-op observer: {r['noise']:.1f} % median, quartiles "
+        f"{r['noise_q1']:.1f} .. {r['noise_q3']:.1f} % (the noise floor of the loss above)"
+    )
+    print(f"  view frames/s while the loop ran flat out: {r['fps']:.0f} (cap {args.rate:g})")
+    print(
+        f"  view CPU in this process: {r['per_frame_us']:.0f} us per frame drawn "
+        f"({r['per_call_us']:.2f} us per tick observed, {r['cost_fps']:.0f} frames/s)"
+    )
     return 0
 
 

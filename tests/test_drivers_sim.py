@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import time
 
+import arborist._firmware  # noqa: F401  (pip install -e builds it; a missing build fails)
 import numpy as np
 import pytest
-
-pytest.importorskip("arborist._firmware", reason="the firmware simulator extension is not built")
 
 from arborist.drivers import DeviceRejected, TelemetryRecorder, connect
 from arborist.kinematics import Arm

@@ -83,7 +83,7 @@ def test_plugins_lists_types_parameters_and_ports(capsys):
 
 
 def test_schema_accepts_the_examples_and_rejects_typos(capsys):
-    jsonschema = pytest.importorskip("jsonschema")
+    import jsonschema as jsonschema
     import yaml
 
     assert main(["schema", "--mission", FALLBACK]) == 0

@@ -435,7 +435,6 @@ def test_faults_needing_the_mock_are_refused_on_the_sim(harness, arm_mission):
 
 
 def test_a_lost_sim_device_is_injected_between_driver_and_firmware(harness, arm_mission):
-    pytest.importorskip("arborist._firmware")
     h = harness(arm_mission, device="sim", seed=3)
     h.after("out", SUCCESS, lambda h: h.device_faults.lose_device())
     h.run_until_done(timeout_s=10)
@@ -595,7 +594,6 @@ def test_losing_the_device_while_grasping_ends_the_sort_as_a_device_error(regist
 
 
 def test_world_faults_work_with_the_firmware_in_the_loop(registry):
-    pytest.importorskip("arborist._firmware")
     with MissionHarness(SORT, device="sim", seed=1, registry=registry) as h:
         h.world_script.slip("yellow-light")
         h.run_until_done(timeout_s=240)

@@ -2,6 +2,7 @@
 
 import math
 
+import arborist._firmware  # noqa: F401  (pip install -e builds it; a missing build fails)
 import numpy as np
 import pytest
 
@@ -16,8 +17,6 @@ from arborist.tuning import (
 )
 from arborist.tuning.autotune import _box, protocol_gain_limits
 from arborist.tuning.metrics import StepMetrics
-
-pytest.importorskip("arborist._firmware")
 
 ROBOT = RobotDescription.default()
 

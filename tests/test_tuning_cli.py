@@ -3,12 +3,11 @@ gain schedule to a copy of the description, never to the shipped one."""
 
 import csv
 
+import arborist._firmware  # noqa: F401  (pip install -e builds it; a missing build fails)
 import pytest
 
 from arborist.cli import main
 from arborist.robot import RobotDescription, builtin_robot_path, load_robot
-
-pytest.importorskip("arborist._firmware")
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

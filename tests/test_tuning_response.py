@@ -3,14 +3,13 @@
 import itertools
 import math
 
+import arborist._firmware  # noqa: F401  (pip install -e builds it; a missing build fails)
 import numpy as np
 import pytest
 
 from arborist.drivers import connect
 from arborist.robot import Gains, RobotDescription
 from arborist.tuning import StepTest, joint_index, run_step
-
-pytest.importorskip("arborist._firmware")
 
 STEP = math.radians(20.0)
 

@@ -88,7 +88,6 @@ def test_apply_for_payload_sends_nothing_for_an_uncovered_mass(scheduled):
 
 
 def test_apply_for_payload_reaches_the_simulated_firmware(scheduled):
-    pytest.importorskip("arborist._firmware")
     # The simulator is built from the copy, schedule and all; the driver checks that the
     # firmware's pid_config reply echoes the gains sent.
     with connect("sim", robot=scheduled) as robot:

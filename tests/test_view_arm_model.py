@@ -28,7 +28,8 @@ angles = st.tuples(
 
 @given(angles)
 def test_frame_origins_are_the_kinematics_joint_positions(q):
-    kinematics = pytest.importorskip("arborist.kinematics")
+    import arborist.kinematics as kinematics
+
     expected = kinematics.Arm.default().joint_positions(q)
     np.testing.assert_allclose(dh_frames(ROBOT, q)[:, :3, 3], expected, atol=1e-12)
 

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import py_trees
-import pytest
 
 from arborist.robot import RobotDescription
 from arborist.view import LiveView
@@ -109,13 +108,11 @@ def test_a_py_trees_root_sets_the_panel_and_its_statuses():
 
 
 def test_world_and_camera_objects_of_the_other_packages_are_drawn():
-    world_module = pytest.importorskip("arborist.world")
+    import arborist.world as world_module
+
     worlds = sorted(world_module.WORLDS_DIR.glob("*.yaml"))
-    if not worlds:
-        pytest.skip("no shipped world")
     world = next((w for w in map(world_module.load_world, worlds) if w.objects), None)
-    if world is None:
-        pytest.skip("no shipped world with objects")
+    assert world is not None, f"no shipped world with objects among {worlds}"
     camera, _ = world_module.load_sim_camera(world_module.default_camera_path())
     sink = RecordingSink()
     with _view(sink) as view:
@@ -131,18 +128,16 @@ def test_world_and_camera_objects_of_the_other_packages_are_drawn():
 
 
 def test_the_view_is_a_tick_observer_of_a_real_mission_run(tmp_path):
-    run = pytest.importorskip("arborist.mission.run")
+    from arborist.mission import run
+
     mission = EXAMPLES / "sort_shaped.yaml"
-    if not mission.is_file():
-        pytest.skip("example mission not there")
     sink = RecordingSink()
     view = _view(sink)
     view.start()
     result = run.run_mission(
         mission, device="mock", report_path=tmp_path / "r.json", observers=[view]
     )
-    if result.outcome == "invalid":  # the plugins' entry points are not installed
-        pytest.skip(f"the example mission does not validate here: {result.issues[0]}")
+    assert result.outcome != "invalid", result.issues
     assert result.outcome == "success", result.reason
     assert sink.closed  # the run closed its observer
     assert view.stats.published >= 2
@@ -166,8 +161,9 @@ def test_real_meshcat_server_without_a_browser_never_blocks():
 
 
 def test_a_mission_tick_snapshot_feeds_arm_and_panel():
-    run = pytest.importorskip("arborist.mission.run")
-    drivers = pytest.importorskip("arborist.drivers")
+    import arborist.drivers as drivers
+    import arborist.mission.run as run
+
     root = py_trees.composites.Sequence(
         "Sort", memory=True, children=[py_trees.behaviours.Running("approach")]
     )
@@ -195,7 +191,7 @@ def test_a_mission_tick_snapshot_feeds_arm_and_panel():
 
 
 def test_a_followed_world_moves_objects_as_the_skills_move_them():
-    world_module = pytest.importorskip("arborist.world")
+    import arborist.world as world_module
 
     world = world_module.World(
         "w",
@@ -241,5 +237,44 @@ def test_a_killed_feeder_stops_the_view_without_hanging_the_caller():
         assert view.flush(timeout_s=5.0) is False
         assert "feeder" in view.error
         assert time.monotonic() - start < 5.0
+    finally:
+        view.close()
+
+
+def test_the_feeder_view_adds_no_thread_and_publishing_makes_no_system_call_per_frame():
+    import threading
+
+    before = threading.active_count()
+    view = LiveView(ROBOT, rate_hz=100.0)
+    view.start()
+    try:
+        assert threading.active_count() == before  # nothing in this process wants the GIL
+        for i in range(200):
+            view.publish_robot([0.0, 0.5, 0.002 * i], 0.5)
+        assert view.flush(timeout_s=5.0)
+        stats = view.stats
+        assert stats.frames >= 1 and stats.messages > 0 and stats.error is None
+    finally:
+        view.close()
+
+
+def test_a_feeder_that_keeps_drawing_is_not_taken_for_a_stalled_one(monkeypatch):
+    from arborist.view import feeder, publisher
+
+    monkeypatch.setattr(feeder, "REPLY_TIMEOUT_S", 0.3)
+    monkeypatch.setattr(publisher, "CHECK_S", 0.02)
+    view = LiveView(ROBOT, rate_hz=60.0)
+    view.start()
+    try:
+        start = time.monotonic()
+        i = 0
+        while time.monotonic() - start < 1.2:  # four stall timeouts of continuous publishing
+            view.publish_robot([0.0, 0.5, 1e-4 * i])
+            view.publish_tree({"x": "RUNNING" if i % 2 else "SUCCESS"})
+            i += 1
+            time.sleep(0.001)
+        assert view.error is None
+        assert view.flush(timeout_s=5.0)
+        assert view.stats.frames > 20
     finally:
         view.close()

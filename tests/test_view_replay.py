@@ -171,7 +171,6 @@ def _telemetry(path, n=200):
 
 
 def test_replay_follows_the_recorded_clock_at_the_chosen_speed(tmp_path):
-    pytest.importorskip("arborist.drivers.telemetry")
     files = run_files(tmp_path / "sort-0.json")
     _telemetry(files.telemetry)  # 2 s of robot time
     _record(files.tree)
@@ -244,8 +243,7 @@ def test_cli_reports_a_bad_recording_without_a_traceback(tmp_path):
 
 
 def test_a_recorded_mission_run_replays(tmp_path, capsys):
-    run = pytest.importorskip("arborist.mission.run")
-    pytest.importorskip("arborist.drivers")
+    import arborist.mission.run as run
     from arborist.robot import RobotDescription
     from arborist.view import run_observers
 
@@ -254,8 +252,7 @@ def test_a_recorded_mission_run_replays(tmp_path, capsys):
     observers = run_observers(RobotDescription.default(), report, view=True)
     assert "live view: http://127.0.0.1:" in capsys.readouterr().out
     result = run.run_mission(mission, device="mock", report_path=report, observers=observers)
-    if result.outcome == "invalid":
-        pytest.skip(f"the example mission does not validate here: {result.issues[0]}")
+    assert result.outcome != "invalid", result.issues
     assert result.outcome == "success", result.reason
     recording = load_recording(report)
     assert recording.tree is not None and len(recording.tree.time_s) == result.report.ticks

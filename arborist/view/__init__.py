@@ -6,9 +6,10 @@
     view.publish_world(world); view.publish_camera(camera); view.publish_trajectory(points)
     view.close()
 
-Publishing never blocks: a background thread sends only what changed, at most `rate_hz` frames
-a second. `TreeRecorder` writes the per-tick statuses that `arborist replay` plays back with the
-drivers' telemetry.
+Publishing never blocks: the newest value of each kind goes to the feeder process, which owns
+the scene and sends meshcat only what changed, at most `rate_hz` frames a second.
+`TreeRecorder` writes the per-tick statuses that `arborist replay` plays back with the drivers'
+telemetry.
 """
 
 from arborist.view.arm_model import ArmModelError, LinkMesh, dh_frames, load_link_meshes

@@ -1,11 +1,14 @@
-"""The live view's publisher: callers hand it state without waiting; a thread feeds meshcat.
+"""The live view's publisher: callers hand it state without waiting; the feeder draws it.
 
 `LiveView.publish_*` only stores the newest value of each kind of state (robot, tree, objects,
-detections, ...) under a lock and wakes the thread: latest wins, nothing queues up, and the
-control loop never waits on meshcat or on a browser. The thread wakes at most `rate_hz` times a
-second, takes whatever changed since its last frame and lets the `Scene` send only the differences,
-as one frame to the feeder process (arborist.view.feeder) that talks to meshcat. If meshcat or
-the feeder fails, the view switches itself off and says why once; the run goes on.
+detections, ...): latest wins, nothing queues up, and the control loop never waits on meshcat
+or on a browser. By default the value is pickled straight into the feeder process's shared
+state board (arborist.view.feeder), on the caller's thread: a few µs, no system call, and no
+thread of this process that would compete with the control loop for the interpreter lock. The
+feeder owns the `Scene` (forward kinematics, diffs, labels) and meshcat, and draws what changed
+at most `rate_hz` times a second. With a test sink (`sink_factory`) the Scene runs in this
+process instead, fed by a background thread at the same cap. If meshcat or the feeder fails,
+the view switches itself off and says why once; the run goes on.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import numpy as np
 
 from arborist.robot import RobotDescription
 from arborist.view.arm_model import load_link_meshes
-from arborist.view.scene import Scene, Sink, prepare_labels
+from arborist.view.scene import Scene, Sink, apply_state, prepare_labels
 from arborist.view.tree_panel import TreeLayout, statuses_from_root
 from arborist.view.world_state import (
     BinState,
@@ -37,6 +40,8 @@ from arborist.view.world_state import (
 )
 
 DEFAULT_RATE_HZ = 60.0
+#: how often publishing checks that the feeder still lives (s): a system call, so rarely
+CHECK_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -50,12 +55,49 @@ class ViewStats:
     error: str | None
 
 
-class LiveView:
-    """The meshcat scene of a run, fed from a background thread at a capped rate.
+class LocalScene:
+    """Frames applied to a Scene in this process, on a given Sink (tests, headless tools)."""
 
-    Use as a context manager or call start() and close(). `sink_factory` makes the Sink on start
-    (default: a `FeederSink`, which starts the feeder process and its meshcat server; `zmq_url`
-    names a meshcat server already running instead); tests pass a `RecordingSink`.
+    def __init__(self, sink: Sink, description: RobotDescription, meshes: Mapping[int, Any]):
+        self.sink = sink
+        self.scene = Scene(sink, description, meshes)
+        self.url: str = getattr(sink, "url", "(no browser: test sink)")
+        self._end_frame: Callable[[], None] | None = getattr(sink, "end_frame", None)
+        try:
+            self.scene.build()
+            if self._end_frame is not None:
+                self._end_frame()
+        except Exception:
+            self.close()
+            raise
+
+    def apply(self, state: Mapping[str, Any]) -> None:
+        """Apply one frame of raw state to the scene."""
+        apply_state(self.scene, state)
+        if self._end_frame is not None:
+            self._end_frame()
+
+    def wait_for_browser(self) -> None:
+        """Block until a browser shows the scene, if the sink can tell; else return at once."""
+        waiter = getattr(self.sink, "wait_for_browser", None)
+        if waiter is not None:
+            waiter()
+
+    def close(self) -> None:
+        """Close the sink, if it can be closed."""
+        if hasattr(self.sink, "close"):
+            self.sink.close()  # type: ignore[attr-defined]
+
+
+class LiveView:
+    """The meshcat scene of a run, drawn at a capped rate off the caller's thread.
+
+    Use as a context manager or call start() and close(). By default start() launches the
+    feeder process (and its meshcat server; `zmq_url` names a meshcat server already running
+    instead), which owns the Scene and draws the newest published state at most `rate_hz` times
+    a second. `sink_factory` makes a Sink on start instead: the Scene then runs in this
+    process, fed by a background thread at the same cap (tests pass a `RecordingSink` and
+    inspect `scene`).
     """
 
     def __init__(
@@ -72,8 +114,9 @@ class LiveView:
         self.rate_hz = float(rate_hz)
         self._sink_factory = sink_factory
         self._zmq_url = zmq_url
-        self._sink: Sink | None = None
-        self._scene: Scene | None = None
+        self._sink: Any = None  # the FeederLink, or the LocalScene of a sink_factory view
+        self._local: LocalScene | None = None
+        self._scene: Scene | None = None  # the LocalScene's, kept after close() for inspection
         self._lock = threading.Lock()
         self._sink_lock = threading.Lock()  # the thread's, lent to wait_for_browser()
         self._wake = threading.Condition(self._lock)
@@ -81,58 +124,62 @@ class LiveView:
         self._published = 0
         self._coalesced = 0
         self._frames = 0
+        self._messages = 0
         self._busy = False
         self._stop = False
+        self._started = False
+        self._checked_at = 0.0
         self._error: str | None = None
         self._thread: threading.Thread | None = None
         self._layout_root: Any = None
         self._layout: TreeLayout | None = None
         self._observed_at = -math.inf
         self._world: Any = None
-        self._end_frame: Callable[[], None] | None = None
         self._deferred: Any = None
         self.url: str | None = None
 
     # ---- lifecycle ---------------------------------------------------------------------
     def start(self) -> str:
-        """Start meshcat (or the given sink) and the publisher thread; returns the browser URL."""
-        if self._thread is not None:
+        """Start the feeder and meshcat (or the given sink and a thread); returns the URL."""
+        if self._started:
             return self.url or ""
-        meshes = load_link_meshes(self.description)
+        meshes = load_link_meshes(self.description)  # a bad mesh entry fails here, in the caller
         if self._sink_factory is None:
-            from arborist.view.feeder import FeederSink
+            from arborist.view.feeder import FeederLink
 
-            sink: Sink = FeederSink(self._zmq_url)
+            self._sink = FeederLink(self.description, meshes, self._zmq_url, self.rate_hz)
         else:
-            sink = self._sink_factory()
-        self.url = getattr(sink, "url", "(no browser: test sink)")
-        self._sink = sink
-        self._scene = Scene(sink, self.description, meshes)
-        self._end_frame = getattr(sink, "end_frame", None)
-        try:
-            self._scene.build()
-            if self._end_frame is not None:
-                self._end_frame()
-        except Exception:
-            if hasattr(sink, "close"):
-                sink.close()  # type: ignore[attr-defined]
-            raise
-        self._thread = threading.Thread(target=self._run, name="arborist-live-view", daemon=True)
-        self._thread.start()
+            self._local = LocalScene(self._sink_factory(), self.description, meshes)
+            self._sink = self._local
+            self._scene = self._local.scene
+            self._thread = threading.Thread(
+                target=self._run, name="arborist-live-view", daemon=True
+            )
+            self._thread.start()
+        with self._lock:  # state published before start() goes out now
+            pending, self._pending = self._pending, {}
+        self._started = True
+        self.url = self._sink.url
+        for kind, value in pending.items():
+            self._put(kind, value)
         return self.url or ""
 
     def close(self, timeout_s: float = 2.0) -> None:
-        """Send what is pending, stop the thread and the meshcat server."""
+        """Draw what is pending, then stop the thread or the feeder and the meshcat server."""
+        if self._sink is None:
+            return
+        self.flush(timeout_s)
         if self._thread is not None:
-            self.flush(timeout_s)
             with self._lock:
                 self._stop = True
                 self._wake.notify_all()
             self._thread.join(timeout_s)
             self._thread = None
-        if self._sink is not None and hasattr(self._sink, "close"):
-            self._sink.close()  # type: ignore[attr-defined]
+        if self._local is None:  # keep the feeder's counters for stats after close()
+            self._frames, self._messages = self._sink.frames, self._sink.messages
+        self._sink.close()
         self._sink = None
+        self._started = False
 
     def __enter__(self) -> LiveView:
         self.start()
@@ -143,15 +190,23 @@ class LiveView:
 
     @property
     def scene(self) -> Scene | None:
-        """The scene (for inspection once flush() returned; only the thread may change it)."""
+        """The scene, when it runs in this process (a `sink_factory` view), else None.
+
+        For inspection once flush() returned; only the thread may change it.
+        """
         return self._scene
 
     @property
     def stats(self) -> ViewStats:
         """Counters so far."""
         with self._lock:
-            messages = self._scene.messages if self._scene else 0
-            return ViewStats(self._published, self._frames, messages, self._coalesced, self._error)
+            if self._local is not None:
+                frames, messages = self._frames, self._local.scene.messages
+            elif self._sink is not None:
+                frames, messages = self._sink.frames, self._sink.messages
+            else:
+                frames, messages = self._frames, self._messages
+            return ViewStats(self._published, frames, messages, self._coalesced, self._error)
 
     @property
     def error(self) -> str | None:
@@ -159,18 +214,14 @@ class LiveView:
         return self._error
 
     def wait_for_browser(self) -> None:
-        """Block until a browser shows the scene (meshcat sinks only; others return at once).
-
-        Call it before publishing, or after flush(): it shares the connection with the thread.
-        """
+        """Block until a browser shows the scene (meshcat only; test sinks return at once)."""
         self.flush()
-        waiter = getattr(self._sink, "wait_for_browser", None)
-        if waiter is not None:
+        if self._sink is not None:
             with self._sink_lock:
-                waiter()
+                self._sink.wait_for_browser()
 
     def flush(self, timeout_s: float = 2.0) -> bool:
-        """Wait until everything published so far was sent; False on timeout or error."""
+        """Wait until everything published so far was drawn; False on timeout or error."""
         deferred, self._deferred = self._deferred, None
         if deferred is not None:
             try:
@@ -179,23 +230,56 @@ class LiveView:
                 pass
         deadline = time.monotonic() + timeout_s
         with self._lock:
-            while (self._pending or self._busy) and self._error is None:
+            while self._error is None and not self._drawn():
                 left = deadline - time.monotonic()
-                if left <= 0 or self._thread is None:
+                if left <= 0 or self._sink is None:
                     return False
-                self._wake.wait(min(left, 0.05))
+                self._wake.wait(min(left, 0.005))
             return self._error is None
+
+    def _drawn(self) -> bool:
+        """Everything published was drawn (call with the lock held; checks the feeder lives)."""
+        if self._local is not None:
+            return not self._pending and not self._busy
+        if self._sink is None:
+            return not self._pending
+        try:
+            self._sink.check()
+        except Exception as error:
+            self._fail(error)
+            return False
+        return self._sink.all_applied()
+
+    def _fail(self, error: Exception) -> None:
+        """Switch the view off and say why, once (call with the lock held)."""
+        if self._error is None:
+            self._error = f"{type(error).__name__}: {error}"
+            print(f"arborist: live view stopped: {self._error}", file=sys.stderr)
+        self._busy = False
+        self._pending = {}
+        self._wake.notify_all()
 
     # ---- publishing (any thread, never blocks on meshcat) --------------------------------
     def _put(self, kind: str, value: Any) -> None:
+        """Keep the newest value of a kind: on the feeder's board, or for the thread."""
         with self._lock:
             if self._error is not None:
                 return
-            if kind in self._pending:
-                self._coalesced += 1
-            self._pending[kind] = value
             self._published += 1
-            self._wake.notify_all()
+            if self._local is not None or not self._started:
+                if kind in self._pending:
+                    self._coalesced += 1
+                self._pending[kind] = value
+                self._wake.notify_all()
+                return
+            try:  # a pickle and a memory copy: no system call, no thread woken
+                self._coalesced += self._sink.publish(kind, value)
+                now = time.monotonic()
+                if now - self._checked_at >= CHECK_S:
+                    self._checked_at = now
+                    self._sink.check()
+            except Exception as error:  # the view must never take the run down
+                self._fail(error)
 
     def publish_robot(self, q_rad: Any, gripper_opening: float | None = None) -> None:
         """The arm's joint angles (rad) and, if known, the gripper opening 0 (closed)..1 (open)."""
@@ -212,7 +296,8 @@ class LiveView:
             self._layout_root = tree
         if layout != self._layout:
             self._layout = layout
-            prepare_labels(layout)  # here, once: cv2 calls hand the lock over many times
+            if self._local is not None or self._sink_factory is not None:
+                prepare_labels(layout)  # here, once: cv2 calls hand the lock over many times
             self._put("layout", layout)
 
     def publish_tree(self, statuses: Mapping[Any, Any] | Any) -> None:
@@ -270,12 +355,14 @@ class LiveView:
 
         Reads `status` / `robot_status` (with `.q`, `.gripper_opening`), `root` / `tree` (a py_trees
         root) and `statuses` / `node_statuses` (by id or name) from the snapshot, whichever exist.
-        A fast loop ticks far more often than the view draws: a snapshot arriving within half a
-        frame period of the last one read is only kept (one assignment) and read by flush() or
-        close() if no later one comes, so the observer costs the loop almost nothing.
+        A fast loop ticks far more often than the view draws: a snapshot arriving within a frame
+        period of the last one read is only kept (one assignment) and read by flush() or close()
+        if no later one comes, so the observer costs the loop almost nothing. (The feeder draws
+        as soon as new state is there and a frame period has passed, so reading one snapshot
+        per period still gives it nearly `rate_hz` frames a second.)
         """
         now = time.monotonic()
-        if now - self._observed_at < 0.5 / self.rate_hz:
+        if now - self._observed_at < 1.0 / self.rate_hz:
             self._deferred = snapshot
             return
         self._observed_at = now
@@ -297,15 +384,10 @@ class LiveView:
         if self._world is not None:
             self.publish_objects(self._world.objects)
 
-    # ---- the thread --------------------------------------------------------------------
+    # ---- the thread (sink_factory views only) -------------------------------------------
     def _run(self) -> None:
-        """Frames: take what is pending, send the differences, sleep out the frame period.
-
-        Each blocking call hands the interpreter lock to the control loop and costs this thread
-        up to the switch interval to get it back while the loop runs, so a frame blocks only
-        twice: one pipe write (in the feeder sink) and one plain sleep; it waits on the condition
-        only when nothing was published during the sleep.
-        """
+        """Frames: take what is pending, apply the differences, sleep out the frame period."""
+        assert self._local is not None
         period = 1.0 / self.rate_hz
         while True:
             with self._lock:
@@ -318,16 +400,10 @@ class LiveView:
             started = time.monotonic()
             try:
                 with self._sink_lock:
-                    self._apply(pending)
-                    if self._end_frame is not None:
-                        self._end_frame()
+                    self._local.apply(pending)
             except Exception as error:  # the view must never take the run down
                 with self._lock:
-                    self._error = f"{type(error).__name__}: {error}"
-                    self._busy = False
-                    self._pending = {}
-                    self._wake.notify_all()
-                print(f"arborist: live view stopped: {self._error}", file=sys.stderr)
+                    self._fail(error)
                 return
             with self._lock:
                 self._frames += 1
@@ -337,26 +413,3 @@ class LiveView:
             delay = period - (time.monotonic() - started)
             if delay > 0 and not stopping:
                 time.sleep(delay)
-
-    def _apply(self, pending: dict[str, Any]) -> None:
-        scene = self._scene
-        assert scene is not None
-        if "table" in pending:
-            scene.update_table(pending["table"])
-        if "layout" in pending:
-            scene.set_tree(pending["layout"])
-        if "robot" in pending:
-            q, opening = pending["robot"]
-            scene.update_arm(q, opening)
-        if "statuses" in pending:
-            scene.update_tree(pending["statuses"])
-        if "bins" in pending:
-            scene.update_bins(pending["bins"])
-        if "objects" in pending:
-            scene.update_objects(pending["objects"])
-        if "camera" in pending:
-            scene.update_camera(pending["camera"])
-        if "detections" in pending:
-            scene.update_detections(pending["detections"])
-        if "trajectory" in pending:
-            scene.update_trajectory(pending["trajectory"])

@@ -449,6 +449,52 @@ def prepare_labels(layout: TreeLayout) -> None:
         _label_png(row.name, *_label_size_px(width, height))
 
 
+#: the kinds of state a frame may carry, in the order they are applied
+STATE_KINDS = (
+    "table",
+    "layout",
+    "robot",
+    "statuses",
+    "bins",
+    "objects",
+    "camera",
+    "detections",
+    "trajectory",
+)
+
+
+def apply_state(scene: Scene, state: Mapping[str, Any]) -> None:
+    """Apply one frame of raw state (the newest value of each kind that changed) to a scene.
+
+    Kinds (see STATE_KINDS): "robot" (q rad, gripper opening 0..1 or None), "layout" (a
+    TreeLayout), "statuses" (by node id or name), "table", "bins", "objects", "camera",
+    "detections", "trajectory" ((N, 3) m). The layout goes before the statuses and the arm before
+    the objects, so a held object rides at the new tool position. Unknown kinds are an error.
+    """
+    unknown = set(state) - set(STATE_KINDS)
+    if unknown:
+        raise ValueError(f"unknown kinds of view state: {sorted(unknown)}")
+    if "table" in state:
+        scene.update_table(state["table"])
+    if "layout" in state:
+        scene.set_tree(state["layout"])
+    if "robot" in state:
+        q, opening = state["robot"]
+        scene.update_arm(q, opening)
+    if "statuses" in state:
+        scene.update_tree(state["statuses"])
+    if "bins" in state:
+        scene.update_bins(state["bins"])
+    if "objects" in state:
+        scene.update_objects(state["objects"])
+    if "camera" in state:
+        scene.update_camera(state["camera"])
+    if "detections" in state:
+        scene.update_detections(state["detections"])
+    if "trajectory" in state:
+        scene.update_trajectory(state["trajectory"])
+
+
 def _circle(radius_m: float, n: int = 24) -> np.ndarray:
     angles = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
     return np.stack([radius_m * np.cos(angles), radius_m * np.sin(angles), 0 * angles], 1).astype(
@@ -494,4 +540,4 @@ def _mesh_geometry(mesh: LinkMesh) -> Any:
     return g.DaeMeshGeometry.from_file(str(mesh.path))
 
 
-__all__ = ["ROOT", "Scene", "Sink"]
+__all__ = ["ROOT", "STATE_KINDS", "Scene", "Sink", "apply_state"]

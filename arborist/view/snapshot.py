@@ -28,13 +28,19 @@ class SnapshotView:
 
 
 def _field(obj: Any, *names: str) -> Any:
-    for name in names:
-        if isinstance(obj, Mapping):
+    if isinstance(obj, Mapping):
+        for name in names:
             if name in obj:
                 return obj[name]
-        elif hasattr(obj, name):
-            return getattr(obj, name)
+        return None
+    for name in names:
+        value = getattr(obj, name, _MISSING)
+        if value is not _MISSING:
+            return value
     return None
+
+
+_MISSING = object()
 
 
 def read_snapshot(snapshot: Any) -> SnapshotView:
