@@ -180,10 +180,20 @@ def builtin_robot_names() -> list[str]:
     return sorted(p.stem for p in folder.glob("*.yaml"))
 
 
+_JOINT_KEYS = {
+    "name", "dh", "limits_deg", "max_velocity_rad_s", "max_accel_rad_s2", "max_torque_nm",
+    "link_mass_kg", "link_com_m", "rotor_inertia_kg_m2", "viscous_friction_nm_s_rad",
+    "coulomb_friction_nm", "load_cell", "gains",
+    "mesh",  # optional CAD model of the link, read by the live view (docs/live-view.md)
+}  # fmt: skip
+_DH_KEYS = {"theta_offset_deg", "d_m", "a_m", "alpha_deg"}
+
+
 def _joint(reader: _Reader, data: Any, path: tuple) -> Joint:
     if not isinstance(data, dict):
         raise reader.fail(path, "each joint must be a mapping")
-    dh = reader.get(data, path, "dh")
+    reader.mapping(data, path, _JOINT_KEYS)
+    dh = reader.mapping(reader.get(data, path, "dh"), (*path, "dh"), _DH_KEYS)
     dh_path = (*path, "dh")
     lower_deg, upper_deg = reader.vector(data, path, "limits_deg", 2)
     if not lower_deg < upper_deg:

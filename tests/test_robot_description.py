@@ -190,3 +190,14 @@ def test_any_gain_schedule_value_loads_or_names_the_field(schedule):
         assert "gain_schedule" in str(error)
     else:
         assert all(len(e.gains) == 3 for e in robot.gain_schedule)
+
+
+def test_a_misspelt_joint_field_is_named_not_ignored(tmp_path):
+    text = _default_text().replace(
+        "    max_torque_nm: 2.0\n", "    max_torque_nm: 2.0\n    max_torq: 3\n"
+    )
+    with pytest.raises(RobotDescriptionError, match=r"joints\[2\]\.max_torq: unknown field"):
+        load_robot(_write(tmp_path, text))
+    text = _default_text().replace("alpha_deg: 90.0}", "alpha_deg: 90.0, alfa: 1}")
+    with pytest.raises(RobotDescriptionError, match=r"joints\[0\]\.dh\.alfa: unknown field"):
+        load_robot(_write(tmp_path, text))
