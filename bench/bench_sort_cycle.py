@@ -12,31 +12,17 @@ open) and the weighing window (settling and averaging). Target: cycle <= 1.3x fa
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import tempfile
-import tomllib
 from pathlib import Path
 
 from arborist.plugins import motion_exec
 
 from arborist.drivers import connect
-from arborist.mission import builtin_registry, default_registry, run_mission
+from arborist.mission import run_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_RATIO = 1.3
-
-
-def registry():
-    """The default registry, or one from pyproject's entry points if the install predates them."""
-    reg = default_registry()
-    if reg.get("detect") is not None:
-        return reg
-    data = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
-    reg = builtin_registry()
-    for name, module in data["project"]["entry-points"]["arborist.plugins"].items():
-        reg.register(importlib.import_module(module), name)
-    return reg
 
 
 class MotionLog:
@@ -65,7 +51,7 @@ class MotionLog:
 def one_run(seed: int) -> dict[str, float]:
     with MotionLog() as log, tempfile.TemporaryDirectory() as tmp:
         result = run_mission(
-            ROOT / "missions" / "sort.yaml", registry=registry(), seed=seed, view=False,
+            ROOT / "missions" / "sort.yaml", seed=seed, view=False,
             report_path=Path(tmp) / "r.json",
             connect=lambda device, mission, s, realtime: connect(device, seed=s),
         )  # fmt: skip

@@ -8,9 +8,9 @@ import pytest
 from arborist.plugins.sorting import SortingError, SortingRules, check_sorting
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_sort_mission import ROOT, skills_registry
+from test_sort_mission import ROOT
 
-from arborist.mission import ErrorCollector, validate_mission
+from arborist.mission import ErrorCollector, default_registry, validate_mission
 from arborist.yamlsource import parse_yaml
 
 WORLD = (ROOT / "missions" / "worlds" / "default.yaml").as_posix()
@@ -31,7 +31,7 @@ def mission(tmp_path: Path, body: str, *, world: str = WORLD) -> Path:
 
 
 def problems(path: Path) -> list[str]:
-    _, issues = validate_mission(path, skills_registry())
+    _, issues = validate_mission(path, default_registry())
     return [str(i) for i in issues]
 
 

@@ -486,81 +486,9 @@ def test_the_sort_mission_puts_every_object_in_its_bin_on_the_mock(sorted_cell):
     h.assert_not_sent("stop")
 
 
-# Ported from tests/test_sort_mission.py (its mock-device case), assertions kept identical.
-def test_the_sort_mission_runs_on_the_mock_device(sorted_cell):
-    result, report = sorted_cell.result, sorted_cell.report.to_dict()
-    assert result.outcome == "success", result.reason
-    placed = [o for o in report["objects"] if o["done"]["placed"]]
-    assert len(placed) == 6
-
-
-# The failure-path cases of tests/test_sort_mission.py, run through the kit on the mock device
-# with the same world (missions/worlds/faults/all_faults.yaml); assertions kept identical.
+# The sort mission's own cases (default worlds, every failure path, the mock device) are in
+# tests/test_sort_mission.py, on the kit; this file checks the kit's mechanics.
 FAULTS_WORLD = ROOT / "missions" / "worlds" / "faults" / "all_faults.yaml"
-
-
-@pytest.fixture(scope="module")
-def fault_run(registry, tmp_path_factory):
-    h = MissionHarness(
-        SORT, device="mock", world=FAULTS_WORLD, registry=registry,
-        report_path=tmp_path_factory.mktemp("faults") / "faults.json",
-    )  # fmt: skip
-    h.run_until_done(timeout_s=240)
-    yield h.result, h.report.to_dict()
-    h.close()
-
-
-def by_truth(report):
-    return {o["truth"]["object"]: o for o in report["objects"] if "truth" in o}
-
-
-def failures(report, name):
-    return [f["reason"] for f in by_truth(report)[name]["failures"]]
-
-
-def test_faults_are_handled_in_the_tree_and_the_mission_goes_on(fault_run):
-    result, report = fault_run
-    assert result.outcome == "success", result.reason
-    assert by_truth(report)["green-light"]["done"]["placed"] is True
-    assert failures(report, "green-light") == []
-
-
-def test_a_slipped_object_is_reported_dropped_then_picked_again(fault_run):
-    _, report = fault_run
-    assert any(r.startswith("object dropped") for r in failures(report, "yellow-light"))
-    done = by_truth(report)["yellow-light"]["done"]
-    assert done["placed"] is True and done["bin"] == "bin-yellow-light"
-
-
-def test_a_nudged_object_makes_the_grasp_miss_and_the_retry_finds_it(fault_run):
-    _, report = fault_run
-    assert failures(report, "green-heavy")[0].startswith("grasp missed")
-    assert by_truth(report)["green-heavy"]["done"]["bin"] == "bin-green-heavy"
-
-
-def test_an_object_taken_away_is_not_found(fault_run):
-    _, report = fault_run
-    reasons = failures(report, "blue-light")
-    assert reasons and all("object not found" in r or "grasp missed" in r for r in reasons)
-    assert any("object not found" in r for r in reasons)
-    done = by_truth(report)["blue-light"]["done"]
-    assert done["placed"] is False and "not found" in done["reason"]
-
-
-def test_an_object_out_of_reach_fails_with_the_kinematics_reason(fault_run):
-    _, report = fault_run
-    reasons = failures(report, "blue-heavy")
-    assert reasons and all(r.startswith("unreachable") and "reach" in r for r in reasons)
-    assert "measured" not in by_truth(report)["blue-heavy"]
-
-
-def test_an_unknown_colour_is_not_picked(fault_run):
-    _, report = fault_run
-    assert failures(report, "red-light") == [
-        "unknown colour 'red': the sorting rules sort yellow, green, blue"
-    ]
-    entry = by_truth(report)["red-light"]
-    assert entry["detected"]["colour"] == "red" and "measured" not in entry
 
 
 def test_world_faults_scripted_by_the_test_show_in_the_report(registry):
