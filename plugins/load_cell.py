@@ -47,7 +47,8 @@ class PoseMeasurement(MotionSkill):
         return None
 
     def measured(self, q_rad: np.ndarray, torque_nm: np.ndarray) -> Status:
-        raise NotImplementedError
+        """Act on the averaged pose (rad) and load-cell torques (N·m); tare and weigh define it."""
+        raise NotImplementedError(f"{type(self).__name__} must define measured()")
 
     def update(self) -> Status:
         if self.problem:

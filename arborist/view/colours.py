@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from arborist.palette import PALETTE_RGB
+
 RGB = tuple[float, float, float]
 
 #: py_trees status names (`Status.value`) and their panel colours.
@@ -19,14 +21,10 @@ STATUS_COLOURS: Mapping[str, RGB] = {
     "INVALID": (0.72, 0.72, 0.72),
 }
 
-#: Named object and bin colours a world may use; unknown names fall back to NEUTRAL.
+#: Named object and bin colours a world may use (the sim camera's palette, as 0..1 floats, plus
+#: a few neutral names); unknown names fall back to NEUTRAL.
 NAMED_COLOURS: Mapping[str, RGB] = {
-    "yellow": (0.95, 0.85, 0.10),
-    "green": (0.15, 0.70, 0.25),
-    "blue": (0.15, 0.35, 0.90),
-    "red": (0.85, 0.15, 0.15),
-    "orange": (0.95, 0.50, 0.10),
-    "purple": (0.55, 0.25, 0.75),
+    **{name: (r / 255, g / 255, b / 255) for name, (r, g, b) in PALETTE_RGB.items()},
     "white": (0.95, 0.95, 0.95),
     "black": (0.10, 0.10, 0.10),
     "grey": (0.50, 0.50, 0.50),

@@ -15,18 +15,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from arborist.palette import PALETTE_RGB
 from arborist.vision.camera_model import PinholeCamera
 from arborist.world.model import Bin, Checkerboard, World, WorldError, WorldObject
-
-PALETTE_RGB: dict[str, tuple[int, int, int]] = {
-    "yellow": (235, 205, 40),
-    "green": (50, 165, 70),
-    "blue": (30, 90, 205),
-    "red": (205, 40, 40),
-    "orange": (240, 130, 30),
-    "purple": (130, 60, 170),
-}
-"""Surface colours (RGB) of the named object colours; an object's own `rgb` overrides these."""
 
 _FLOOR_RGB = (60, 60, 60)
 _BIN_RGB = (95, 95, 100)
