@@ -108,6 +108,31 @@ def main() -> None:
         f"(1 kHz firmware, a status poll every 5 ms)"
     )
     sim.close()
+    background_polling(q)
+
+
+def background_polling(q, seconds: float = 2.0) -> None:
+    """The poller thread of the real board's link (here on the wall-clock sim): its exchange
+    rate while the caller is busy reading status and sending setpoints (target >= 200 Hz)."""
+    from arborist.drivers import connect
+
+    with connect("sim", realtime=True) as robot:
+        link = robot.link
+        calls = 0
+        start_exchanges = link.exchanges
+        start = time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            robot.status()
+            robot.move_joints(q)
+            calls += 1
+        elapsed = time.perf_counter() - start
+        rate = (link.exchanges - start_exchanges) / elapsed
+    verdict = "ok" if rate >= 200 else "MISSED"
+    print(
+        f"\npoller thread (wall-clock link, as on the board): {rate:.0f} exchanges/s while the "
+        f"caller made {calls / elapsed:.0f} status()+move_joints() calls/s "
+        f"(target >= 200 Hz)  {verdict}"
+    )
 
 
 if __name__ == "__main__":
