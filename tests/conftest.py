@@ -4,6 +4,8 @@ import os
 
 from hypothesis import settings
 
-settings.register_profile("ci", max_examples=200, deadline=None)
+# CI is a gate: the same examples every run (derandomized), so a submission cannot fail on a
+# counterexample drawn by chance. Developers' runs stay random and keep finding new ones.
+settings.register_profile("ci", max_examples=200, deadline=None, derandomize=True)
 settings.register_profile("dev", max_examples=100, deadline=None)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
