@@ -287,3 +287,26 @@ def test_a_payload_no_entry_covers_fails_weigh_and_sends_nothing(tmp_path, regis
         weighing = [f for f in failures if f["node"] == "weigh"]
         assert weighing and all("no gains for this payload" in f["reason"] for f in weighing)
         assert Status.FAILURE in h.statuses("weigh")
+
+
+def test_a_run_that_cannot_connect_leaves_no_earlier_recordings_beside_its_report(
+    tmp_path, registry
+):
+    report = tmp_path / "runs" / "sort-0.json"
+    files = run_files(report)
+    report.parent.mkdir()
+    files.tree.write_text('{"tick": 1}\n')  # left by an earlier run at the same path
+    files.telemetry.write_text("time_s\n0.0\n")
+
+    def unplugged(device, mission, seed, realtime):
+        from arborist.drivers import DeviceNotFound
+
+        raise DeviceNotFound("no HID device 3742:0007 found")
+
+    result = run_mission(
+        SORT_SHAPED, device="hid", report_path=report, record=True, registry=registry,
+        connect=unplugged,
+    )  # fmt: skip
+    assert result.outcome == "error" and "DeviceNotFound" in result.reason
+    assert report.is_file()
+    assert not files.tree.exists() and not files.telemetry.exists()

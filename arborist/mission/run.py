@@ -279,11 +279,17 @@ class MissionRun:
         if self.context is not None:
             raise RuntimeError("MissionRun.start: the run has already started")
         telemetry = None
-        if self.recording and self.owns_robot and self._connect is None:
+        if self.recording:
             from arborist.view import run_files
 
-            telemetry = run_files(self.report_path).telemetry
-            telemetry.parent.mkdir(parents=True, exist_ok=True)
+            files = run_files(self.report_path)
+            # An earlier run's recordings at this path must not sit beside this run's report
+            # (e.g. when connecting fails before anything is recorded).
+            files.telemetry.unlink(missing_ok=True)
+            files.tree.unlink(missing_ok=True)
+            if self.owns_robot and self._connect is None:
+                telemetry = files.telemetry
+                telemetry.parent.mkdir(parents=True, exist_ok=True)
         if self.robot is None:
             self.robot = self._open_robot(telemetry)
         robot = self.robot
