@@ -8,7 +8,10 @@ fields out of that data and raises the caller's own error class naming file:line
 
 from __future__ import annotations
 
+import errno
 import math
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Generic, TypeVar
@@ -117,6 +120,7 @@ def _build(
 
 def parse_yaml(text: str, file: str = "<string>") -> tuple[Any, Locations]:
     """Parse one YAML document from text; raise YamlSyntaxError with its position on bad syntax."""
+    check_limits(text, file)
     locations = Locations(file)
     loader = None
     try:
@@ -141,13 +145,141 @@ def parse_yaml(text: str, file: str = "<string>") -> tuple[Any, Locations]:
 def load_yaml(path: str | Path) -> tuple[Any, Locations]:
     """Read and parse a YAML file; errors name the file."""
     path = Path(path)
+    return parse_yaml(read_source(path), str(path))
+
+
+#: The largest YAML file read (bytes): hand-written files are a few kB; this refuses endless ones.
+MAX_FILE_BYTES = 4 * 1024 * 1024
+#: The deepest nesting of mappings and lists, counting what aliases bring in.
+MAX_DEPTH = 64
+#: The most values (scalars, mappings, lists) a document may hold once its aliases are expanded.
+MAX_VALUES = 200_000
+
+
+def read_source(path: str | Path, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """The UTF-8 text of a regular file of at most `max_bytes`; refuses FIFOs, devices, folders.
+
+    The file is opened without blocking (a FIFO with no writer must not hang) and checked with
+    fstat before a byte is read, so /dev/zero or a pipe is refused instead of read for ever.
+    Raises FileNotFoundError (an OSError) naming the path for anything unreadable, and
+    YamlSyntaxError for text that is not UTF-8.
+    """
+    path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
+    except ValueError:  # a NUL byte in the path
+        raise FileNotFoundError(f"{str(path)!r}: cannot read: the path holds a NUL byte") from None
     except OSError as error:
+        reason = "the path is too long" if error.errno == errno.ENAMETOOLONG else None
+        raise FileNotFoundError(
+            f"{path}: cannot read: {reason or error.strerror or error}"
+        ) from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            kind = _file_kind(info.st_mode)
+            raise FileNotFoundError(f"{path}: cannot read: {kind}, not a regular file")
+        if info.st_size > max_bytes:
+            raise FileNotFoundError(
+                f"{path}: cannot read: {info.st_size} bytes, more than the {max_bytes} allowed"
+            )
+        os.set_blocking(fd, True)
+        chunks, size = [], 0
+        while size <= max_bytes:
+            chunk = os.read(fd, min(1 << 20, max_bytes + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        if size > max_bytes:  # it grew while being read
+            raise FileNotFoundError(f"{path}: cannot read: more than {max_bytes} bytes")
+    except OSError as error:
+        if isinstance(error, FileNotFoundError):
+            raise
         raise FileNotFoundError(f"{path}: cannot read: {error.strerror or error}") from None
+    finally:
+        os.close(fd)
+    try:
+        return b"".join(chunks).decode("utf-8")
     except UnicodeDecodeError as error:
         raise YamlSyntaxError(Mark(str(path), 1, 1), f"not UTF-8 text ({error.reason})") from None
-    return parse_yaml(text, str(path))
+
+
+def _file_kind(mode: int) -> str:
+    kinds = (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    )
+    return next((name for test, name in kinds if test(mode)), "a special file")
+
+
+def _text_mark(text: str, file: str, position: int) -> Mark:
+    """The line:col of a character index into text."""
+    before = text[:position]
+    line = before.count("\n") + 1
+    return Mark(file, line, position - (before.rfind("\n") + 1) + 1)
+
+
+def check_limits(
+    text: str, file: str = "<string>", *, max_depth: int = MAX_DEPTH, max_values: int = MAX_VALUES
+) -> None:
+    """Refuse a document that nests deeper than max_depth or, once its aliases are expanded,
+    holds more than max_values values; checked on the parser's event stream, before anything
+    is built or expanded (so an alias bomb costs its own size, not its expansion's).
+
+    Also reports characters YAML does not allow (control characters) at their own line:col.
+    Raises YamlSyntaxError; a document with other syntax errors is left to the parser.
+    """
+    # Per open collection: [anchor, values inside, depth below]; per anchor: (values, depth).
+    stack: list[list[Any]] = []
+    anchors: dict[str, tuple[int, int]] = {}
+    total = 0
+
+    def add(values: int, depth: int, mark: Any) -> None:
+        nonlocal total
+        total += values
+        where = len(stack) + depth
+        if total > max_values:
+            raise YamlSyntaxError(
+                Mark(file, mark.line + 1, mark.column + 1),
+                f"the document holds more than {max_values} values once its aliases are "
+                "expanded (an alias bomb?)",
+            )
+        if where > max_depth:
+            raise YamlSyntaxError(
+                Mark(file, mark.line + 1, mark.column + 1),
+                f"the document nests more than {max_depth} levels deep",
+            )
+        if stack:
+            stack[-1][1] += values
+            stack[-1][2] = max(stack[-1][2], depth + 1)
+
+    try:
+        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(event, yaml.CollectionStartEvent):
+                add(1, 0, event.start_mark)
+                stack.append([event.anchor, 1, 0])
+            elif isinstance(event, yaml.CollectionEndEvent):
+                anchor, values, depth = stack.pop()
+                if anchor is not None:
+                    anchors[anchor] = (values, depth)
+            elif isinstance(event, yaml.ScalarEvent):
+                add(1, 0, event.start_mark)
+                if event.anchor is not None:
+                    anchors[event.anchor] = (1, 0)
+            elif isinstance(event, yaml.AliasEvent):
+                if event.anchor in anchors:
+                    values, depth = anchors[event.anchor]
+                    add(values, depth, event.start_mark)
+                # an alias to an open or unknown anchor: the composer reports it
+    except yaml.reader.ReaderError as error:
+        problem = f"character #x{error.character:04x} is not allowed in YAML ({error.reason})"
+        raise YamlSyntaxError(_text_mark(text, file, error.position), problem) from None
+    except yaml.YAMLError:
+        return  # other syntax errors: parse_yaml reports them with their marks
 
 
 @dataclass(frozen=True)

@@ -64,7 +64,7 @@ def test_run_failure_and_invalid_exit_codes(tmp_path, capsys):
 def test_run_default_report_path(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["run", FALLBACK, "--seed", "4"]) == 0
-    assert json.loads((tmp_path / "runs/fallback-4.json").read_text())["outcome"] == "success"
+    assert json.loads((tmp_path / "runs/fallback-mock-4.json").read_text())["outcome"] == "success"
 
 
 def test_tree_text_and_dot(tmp_path, capsys):

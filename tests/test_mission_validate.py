@@ -95,8 +95,8 @@ def test_unknown_section_and_core_field_errors(tmp_path, registry):
     assert found == [
         "1:9: unknown section 'robott' (did you mean 'robot'?)",
         "2:9: device: must be one of sim, mock, hid, got 'simulator'",
-        "3:10: rate_hz: must be > 0 and <= 1000, got 0",
-        "4:12: timeout_s: expected a number, got 'forever'",
+        "3:10: rate_hz: must be >= 1 and <= 1000 Hz, got 0",
+        "4:12: timeout_s: expected a finite number, got 'forever'",
     ]
 
 

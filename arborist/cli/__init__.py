@@ -4,12 +4,18 @@ Each module named in COMMAND_MODULES defines `register(subparsers)`, which adds 
 and sets `handler=` on each; a handler takes the parsed arguments and returns the exit status.
 Modules import heavy dependencies (OpenCV, py_trees, the simulator) inside their handlers, so that
 `arborist --help` stays fast.
+
+Exit codes, for every command: 0 success, 1 mission failure or timeout, 2 invalid input (a
+mission, a file, an option), 3 device or runtime error, 4 a report could not be written,
+130 SIGINT (Ctrl-C), 143 SIGTERM, 129 SIGHUP. Whatever goes wrong, the command ends with a
+message naming what and where, never a traceback (ARBORIST_DEBUG=1 prints one for a bug).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -20,6 +26,8 @@ COMMAND_MODULES: tuple[str, ...] = ("calibrate", "mission", "device", "replay", 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
+EXIT_ERROR = 3
+DEBUG_ENV = "ARBORIST_DEBUG"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -37,15 +45,43 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `arborist` command; returns the process exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return int(args.handler(args))
-    except KeyboardInterrupt:
-        print("arborist: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
+    from arborist.mission import signals
+
+    with signals.handled():
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            return int(args.handler(args))
+        except BaseException as error:
+            return _exit_status(error)
+
+
+def _exit_status(error: BaseException) -> int:
+    """The exit status (and one line on stderr) for what escaped a command's handler."""
+    from arborist.mission import signals
+
+    if isinstance(error, SystemExit):  # argparse: --help (0) or a usage error (2)
+        code = error.code
+        return code if isinstance(code, int) and code in (EXIT_OK, EXIT_USAGE) else EXIT_USAGE
+    if isinstance(error, KeyboardInterrupt | signals.Terminated):
+        signum = signals.signal_of(error)
+        print(f"arborist: {signals.describe(signum)}", file=sys.stderr)
+        return signals.exit_code(signum)
+    if isinstance(error, BrokenPipeError):
         return EXIT_OK
+    if os.environ.get(DEBUG_ENV, "").strip() not in ("", "0"):
+        import traceback
+
+        traceback.print_exception(error)
+    else:
+        kind = type(error).__name__
+        text = " ".join(str(error).split())[:300]
+        print(
+            f"arborist: error: {kind}: {text} (a bug in arborist or a plugin; {DEBUG_ENV}=1 shows "
+            "where)",
+            file=sys.stderr,
+        )
+    return EXIT_ERROR
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """Mission commands: run, validate, tree, plugins, schema.
 
 Exit codes: 0 success / valid, 1 mission failure or timeout, 2 invalid mission or usage,
-3 device or runtime error, 130 interrupted.
+3 device or runtime error, 4 the report could not be written (or its path is another live run's),
+130 interrupted (SIGINT), 143 terminated (SIGTERM), 129 hung up (SIGHUP).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from pathlib import Path
 
 EXIT_INVALID = 2
 EXIT_ERROR = 3
+EXIT_WRITE_ERROR = 4
+MAX_SEED = 2**63 - 1
 NO_VIEW_ENV = "ARBORIST_NO_VIEW"
 """Set (not '' or '0'), `arborist run` opens no live view; the pytest plugin sets it."""
 
@@ -24,13 +27,49 @@ def view_wanted(flag: bool) -> bool:
     return flag and os.environ.get(NO_VIEW_ENV, "").strip() in ("", "0")
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"must be between 0 and {MAX_SEED}, got {text}")
+    return value
+
+
+def _add_trust_options(parser: argparse.ArgumentParser) -> None:
+    """--no-plugin-folders and --trust: which plugin code a mission may bring along."""
+    parser.add_argument(
+        "--no-plugin-folders",
+        dest="plugin_folders",
+        action="store_false",
+        help="load only installed plugins (entry points), never a mission's plugins: folders "
+        "(whose code runs as soon as the mission is validated): for missions you do not trust",
+    )
+    parser.add_argument(
+        "--trust",
+        metavar="FOLDER",
+        action="append",
+        type=Path,
+        default=[],
+        help="also allow plugin folders and include: files from FOLDER (default: only from the "
+        "mission's own folder; repeatable; also ARBORIST_TRUST, os.pathsep-separated)",
+    )
+
+
+def _trust(args: argparse.Namespace):
+    from arborist.mission.load import Trust
+
+    return Trust.from_settings(getattr(args, "plugin_folders", True), getattr(args, "trust", []))
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the mission subcommands."""
     run = subparsers.add_parser("run", help="validate and run a mission")
     run.add_argument("mission", type=Path, help="mission file (YAML)")
     run.add_argument("--device", choices=("sim", "mock", "hid"), help="override the mission's")
     run.add_argument("--world", type=Path, help="world file, overrides the mission's world:")
-    run.add_argument("--seed", type=int, default=0, help="simulator / mock seed (default 0)")
+    run.add_argument("--seed", type=_seed, default=0, help="simulator / mock seed (default 0)")
     pace = run.add_mutually_exclusive_group()
     pace.add_argument(
         "--fast", dest="realtime", action="store_false", help="simulated time (default)"
@@ -39,7 +78,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--realtime", dest="realtime", action="store_true", help="follow the wall clock"
     )
     run.add_argument(
-        "--report", type=Path, help="run report path (default runs/<mission>-<seed>.json)"
+        "--report",
+        type=Path,
+        help="run report path (default runs/<mission>-<device>-<seed>.json); recordings are "
+        "written beside it",
     )
     run.add_argument(
         "--no-view",
@@ -47,24 +89,37 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_false",
         help=f"no live meshcat view (also when {NO_VIEW_ENV} is set to anything but 0)",
     )
+    run.add_argument(
+        "--view-host",
+        metavar="HOST",
+        help="address the live view's web server listens on (default 127.0.0.1, this machine "
+        "only; 0.0.0.0 shows the cell to anyone who can reach this machine)",
+    )
+    _add_trust_options(run)
     run.set_defaults(handler=_run, realtime=False)
 
-    validate = subparsers.add_parser("validate", help="check a mission; list every error")
-    validate.add_argument("mission", type=Path)
+    validate = subparsers.add_parser(
+        "validate", help="check a mission; list every error (runs its plugin folders' code)"
+    )
+    validate.add_argument("mission", type=Path, help="mission file (YAML)")
+    _add_trust_options(validate)
     validate.set_defaults(handler=_validate)
 
     tree = subparsers.add_parser("tree", help="print a mission's tree (text, dot or PNG)")
-    tree.add_argument("mission", type=Path)
+    tree.add_argument("mission", type=Path, help="mission file (YAML)")
+    _add_trust_options(tree)
     tree.add_argument("--format", choices=("text", "dot", "png"), default="text")
     tree.add_argument("--output", type=Path, help="file for dot/png (png default: <mission>.png)")
     tree.set_defaults(handler=_tree)
 
     plugins = subparsers.add_parser("plugins", help="list node types with parameters and ports")
     plugins.add_argument("--mission", type=Path, help="also load this mission's plugin folders")
+    _add_trust_options(plugins)
     plugins.set_defaults(handler=_plugins)
 
     schema = subparsers.add_parser("schema", help="print the JSON Schema of mission files")
     schema.add_argument("--mission", type=Path, help="also load this mission's plugin folders")
+    _add_trust_options(schema)
     schema.set_defaults(handler=_schema)
 
 
@@ -79,17 +134,17 @@ def _print_issues(issues) -> None:
     print(f"{len(issues)} error(s); the mission is invalid", file=sys.stderr)
 
 
-def _load_valid(path: Path):
+def _load_valid(args: argparse.Namespace):
     from arborist.mission import default_registry, validate_mission
 
     registry = default_registry()
     _warn_problems(registry)
-    mission, issues = validate_mission(path, registry)
+    mission, issues = validate_mission(args.mission, registry, trust=_trust(args))
     return mission, issues
 
 
 def _validate(args: argparse.Namespace) -> int:
-    mission, issues = _load_valid(args.mission)
+    mission, issues = _load_valid(args)
     if issues:
         _print_issues(issues)
         return EXIT_INVALID
@@ -105,6 +160,16 @@ def _run(args: argparse.Namespace) -> int:
 
     registry = default_registry()
     _warn_problems(registry)
+    if args.view_host:
+        from arborist.view.backend import VIEW_HOST_ENV
+
+        os.environ[VIEW_HOST_ENV] = args.view_host  # the view's processes inherit it
+        if args.view_host not in ("127.0.0.1", "localhost", "::1"):
+            print(
+                f"arborist: warning: the live view listens on {args.view_host}: anyone who can "
+                "reach that address can watch the cell",
+                file=sys.stderr,
+            )
     terminal = TerminalView()
     result = run_mission(
         args.mission,
@@ -117,12 +182,19 @@ def _run(args: argparse.Namespace) -> int:
         view=view_wanted(args.view),
         record=True,
         registry=registry,
+        trust=_trust(args),
     )
+    if result.report_path is None:  # refused before anything ran (the path is held)
+        print(f"arborist: {result.write_error or result.reason}", file=sys.stderr)
+        return result.exit_code
     if result.issues:
         _print_issues(result.issues)
     report = result.report
     if result.outcome == "error" and not report.extra.get("device_error", False):
-        print(report.extra.get("traceback", ""), file=sys.stderr, end="")
+        print(
+            f"arborist: the error's traceback is in the report ({result.report_path}, 'traceback')",
+            file=sys.stderr,
+        )
     summary = (
         f"{result.outcome}: {result.reason}" if result.reason else result.outcome
     ) + f"  ({report.duration_s:.2f} s robot time, {report.ticks} ticks)"
@@ -130,6 +202,9 @@ def _run(args: argparse.Namespace) -> int:
     print(summary, file=stream)
     for problem in report.errors if not result.issues else []:
         print(f"arborist: {problem}", file=sys.stderr)
+    if result.write_error:
+        print(f"arborist: the report was not written: {result.write_error}", file=sys.stderr)
+        return result.exit_code
     print(f"report: {result.report_path}", file=stream)
     if not result.issues and run_files(result.report_path).tree.is_file():
         print(f"replay: arborist replay {result.report_path}", file=stream)
@@ -141,7 +216,7 @@ def _tree(args: argparse.Namespace) -> int:
 
     from arborist.mission import Context, RunReport, build_tree
 
-    mission, issues = _load_valid(args.mission)
+    mission, issues = _load_valid(args)
     if issues:
         _print_issues(issues)
         return EXIT_INVALID
@@ -170,13 +245,13 @@ def _tree(args: argparse.Namespace) -> int:
     return 0
 
 
-def _registry_for(mission_path: Path | None):
+def _registry_for(args: argparse.Namespace):
     from arborist.mission import default_registry, validate_mission
 
     registry = default_registry()
     _warn_problems(registry)
-    if mission_path is not None:
-        mission, issues = validate_mission(mission_path, registry)
+    if args.mission is not None:
+        mission, issues = validate_mission(args.mission, registry, trust=_trust(args))
         for issue in issues:
             print(f"arborist: warning: {issue}", file=sys.stderr)
         registry = mission.registry
@@ -184,7 +259,7 @@ def _registry_for(mission_path: Path | None):
 
 
 def _plugins(args: argparse.Namespace) -> int:
-    registry = _registry_for(args.mission)
+    registry = _registry_for(args)
     by_plugin: dict[str, list] = {}
     for node_type in registry.node_types():
         by_plugin.setdefault(node_type.plugin, []).append(node_type)
@@ -204,5 +279,5 @@ def _plugins(args: argparse.Namespace) -> int:
 def _schema(args: argparse.Namespace) -> int:
     from arborist.mission import mission_schema
 
-    print(json.dumps(mission_schema(_registry_for(args.mission)), indent=2, default=str))
+    print(json.dumps(mission_schema(_registry_for(args)), indent=2, default=str))
     return 0

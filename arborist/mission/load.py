@@ -7,6 +7,8 @@ file:line:col, and the returned Mission holds whatever could be read.
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,8 +23,65 @@ from arborist.yamlsource import Locations, Mark, YamlSyntaxError, load_yaml
 
 DEVICES = ("sim", "mock", "hid")
 DEFAULT_RATE_HZ = 50.0
+#: rate_hz bounds (Hz): at least a tick a second, so the timeout is checked at least that often
+MIN_RATE_HZ = 1.0
 MAX_RATE_HZ = 1000.0
 DEFAULT_TIMEOUT_S = 300.0
+#: timeout_s bound (s of robot time): one day
+MAX_TIMEOUT_S = 86_400.0
+#: The longest path a mission may name, and the longest part of one (characters).
+MAX_PATH_CHARS = 4096
+MAX_NAME_CHARS = 255
+TRUST_ENV = "ARBORIST_TRUST"
+"""Folders (os.pathsep-separated) whose plugin folders and includes any mission may use."""
+
+
+def path_problem(text: str) -> str | None:
+    """What makes `text` unusable as a path (a NUL byte, too long), or None."""
+    if "\x00" in text:
+        return "the path holds a NUL byte"
+    if len(text) > MAX_PATH_CHARS:
+        return f"the path is longer than {MAX_PATH_CHARS} characters"
+    if any(len(part) > MAX_NAME_CHARS for part in text.split("/")):
+        return f"a part of the path is longer than {MAX_NAME_CHARS} characters"
+    return None
+
+
+def user_path(text: str, base_dir: Path) -> Path | str:
+    """The absolute path a mission means by `text` (~ expanded, relative to base_dir), or the
+    reason it is not a usable path (as text)."""
+    problem = path_problem(text)
+    if problem:
+        return problem
+    try:
+        path = Path(text).expanduser()
+        return (base_dir / path).resolve() if not path.is_absolute() else path.resolve()
+    except RuntimeError as error:  # ~nosuchuser, or a symlink loop
+        return f"cannot resolve the path: {error}"
+    except (OSError, ValueError) as error:
+        return f"cannot resolve the path: {error}"
+
+
+@dataclass(frozen=True)
+class Trust:
+    """Where a mission's code may come from: plugin folders (if allowed at all) and includes
+    must sit inside the mission's own folder or one of `folders` (`--trust`, ARBORIST_TRUST)."""
+
+    plugin_folders: bool = True
+    folders: tuple[Path, ...] = ()
+
+    @classmethod
+    def from_settings(
+        cls, plugin_folders: bool = True, folders: Sequence[str | Path] = ()
+    ) -> Trust:
+        """Trust from the command line plus the ARBORIST_TRUST setting."""
+        named = [*folders, *filter(None, os.environ.get(TRUST_ENV, "").split(os.pathsep))]
+        resolved = [user_path(str(f), Path.cwd()) for f in named]
+        return cls(plugin_folders, tuple(p for p in resolved if isinstance(p, Path)))
+
+    def allows(self, path: Path, mission_dir: Path) -> bool:
+        """Whether code at `path` (resolved) may be used by a mission in `mission_dir`."""
+        return any(path.is_relative_to(folder) for folder in (mission_dir, *self.folders))
 
 
 @dataclass
@@ -102,15 +161,29 @@ def _path_list(source: SourceFile, key: str, errors: ErrorCollector) -> list[tup
         if not isinstance(item, str) or not item.strip():
             errors.add(mark, f"{key}: expected a path, got {item!r}")
             continue
-        path = Path(item).expanduser()
-        found.append(((source.base_dir / path) if not path.is_absolute() else path, mark))
+        path = user_path(item, source.base_dir)
+        if isinstance(path, str):
+            errors.add(mark, f"{key}: {item[:80]!r}: {path}")
+            continue
+        found.append((path, mark))
     return found
 
 
+def _untrusted(key: str, path: Path, mission_dir: Path, trust: Trust) -> str | None:
+    """The error for code (a plugin folder, an include) from outside the trusted folders."""
+    if trust.allows(path, mission_dir):
+        return None
+    return (
+        f"{key}: {path} is outside the mission's folder {mission_dir}; its code runs when the "
+        f"mission is validated, so trust it explicitly (--trust FOLDER or {TRUST_ENV})"
+    )
+
+
 def _collect_files(
-    path: Path, errors: ErrorCollector
+    path: Path, errors: ErrorCollector, trust: Trust
 ) -> tuple[SourceFile | None, list[SourceFile]]:
-    """The mission file and every file it includes (transitively); cycles are errors."""
+    """The mission file and every file it includes (transitively); cycles are errors, and so
+    are includes from outside the mission's folder that `trust` does not cover."""
     root = _read(path, errors, None)
     if root is None:
         return None, []
@@ -126,6 +199,10 @@ def _collect_files(
                 continue
             if resolved in done:
                 continue
+            untrusted = _untrusted("include", resolved, path.resolve().parent, trust)
+            if untrusted:
+                errors.add(mark, untrusted)
+                continue
             if not include.is_file():
                 errors.add(mark, f"include: no such file {include}")
                 continue
@@ -139,16 +216,25 @@ def _collect_files(
     return root, ordered
 
 
-def _number(source, key, default, errors, *, minimum_exclusive=0.0, maximum=None) -> float:
+def _number(source, key, default, errors, *, minimum: float, maximum: float, unit: str) -> float:
+    """A number in [minimum, maximum] (minimum exclusive when it is 0)."""
     value = source.data.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        errors.add(source.mark(key), f"{key}: expected a number, got {value!r}")
+    number = math.nan
+    if not isinstance(value, bool) and isinstance(value, int | float):
+        try:
+            number = float(value)
+        except OverflowError:  # an integer too large for a float
+            number = math.inf
+    if not math.isfinite(number):
+        shown = repr(value) if not isinstance(value, int) else f"{str(value)[:20]}..."
+        errors.add(source.mark(key), f"{key}: expected a finite number, got {shown}")
         return default
-    if value <= minimum_exclusive or (maximum is not None and value > maximum):
-        bound = f"> {minimum_exclusive:g}" + (f" and <= {maximum:g}" if maximum else "")
-        errors.add(source.mark(key), f"{key}: must be {bound}, got {value}")
+    low_ok = number > minimum if minimum == 0 else number >= minimum
+    if not low_ok or number > maximum:
+        low = f"> {minimum:g}" if minimum == 0 else f">= {minimum:g}"
+        errors.add(source.mark(key), f"{key}: must be {low} and <= {maximum:g} {unit}, got {value}")
         return default
-    return float(value)
+    return number
 
 
 def _core(mission: Mission, root: SourceFile, errors: ErrorCollector) -> None:
@@ -164,12 +250,14 @@ def _core(mission: Mission, root: SourceFile, errors: ErrorCollector) -> None:
     robot = data.get("robot", "rbe3001")
     if not isinstance(robot, str) or not robot.strip():
         errors.add(root.mark("robot"), f"robot: expected a built-in name or a path, got {robot!r}")
+    elif path_problem(robot):
+        errors.add(root.mark("robot"), f"robot: {robot[:80]!r}: {path_problem(robot)}")
     else:
         try:
             robot_path = resolve_robot_path(robot, relative_to=root.base_dir)
             mission.robot = load_robot(robot_path)
             mission.robot_path = robot_path
-        except (RobotDescriptionError, FileNotFoundError, OSError, YamlSyntaxError) as error:
+        except (RobotDescriptionError, OSError, YamlSyntaxError, ValueError) as error:
             errors.add(root.mark("robot"), f"robot: {error}")
 
     device = data.get("device", "sim")
@@ -181,8 +269,18 @@ def _core(mission: Mission, root: SourceFile, errors: ErrorCollector) -> None:
         )
     else:
         mission.device = device
-    mission.rate_hz = _number(root, "rate_hz", DEFAULT_RATE_HZ, errors, maximum=MAX_RATE_HZ)
-    mission.timeout_s = _number(root, "timeout_s", DEFAULT_TIMEOUT_S, errors)
+    mission.rate_hz = _number(
+        root,
+        "rate_hz",
+        DEFAULT_RATE_HZ,
+        errors,
+        minimum=MIN_RATE_HZ,
+        maximum=MAX_RATE_HZ,
+        unit="Hz",
+    )
+    mission.timeout_s = _number(
+        root, "timeout_s", DEFAULT_TIMEOUT_S, errors, minimum=0, maximum=MAX_TIMEOUT_S, unit="s"
+    )
 
     blackboard = data.get("blackboard", {})
     if blackboard is None:
@@ -212,7 +310,11 @@ def _sections(mission: Mission, root: SourceFile, registry: Registry, errors: Er
             continue
         value = root.data[name]
         if isinstance(value, str) and name in CLAIMABLE_KEYS:
-            value = str((root.base_dir / Path(value).expanduser()).resolve())
+            resolved = user_path(value, root.base_dir)
+            if isinstance(resolved, str):
+                errors.add(root.mark(name), f"{name}: {value[:80]!r}: {resolved}")
+                continue
+            value = str(resolved)
         mission.sections[name] = value
         if section.validate is not None:
             section.validate(value, errors.scope(root.locations, (name,), root.base_dir))
@@ -223,7 +325,10 @@ def _sections(mission: Mission, root: SourceFile, registry: Registry, errors: Er
         if registry.section(name) is not None:
             setattr(mission, name, mission.sections[name])
         elif isinstance(value, str) and value.strip():
-            path = (root.base_dir / Path(value).expanduser()).resolve()
+            path = user_path(value, root.base_dir)
+            if isinstance(path, str):
+                errors.add(root.mark(name), f"{name}: {value[:80]!r}: {path}")
+                continue
             if not path.is_file():
                 errors.add(root.mark(name), f"{name}: no such file {path}")
             setattr(mission, name, str(path))
@@ -273,23 +378,44 @@ def load_mission(
     registry: Registry | None = None,
     *,
     world: str | Path | None = None,
+    trust: Trust | None = None,
 ) -> Mission:
     """Load a mission and everything it includes; problems go to `errors`, nothing raises.
 
     `world` overrides the mission's `world:` (a path, as from `arborist run --world`).
+    `trust`: whether plugin folders load at all, and which folders besides the mission's own
+    they and includes may come from (default: Trust.from_settings(), the ARBORIST_TRUST
+    setting). Loading a plugin folder runs its code.
     """
     path = Path(path)
+    trust = trust or Trust.from_settings()
     registry = (registry or default_registry()).copy()
     mission = Mission(path=path, name=path.stem, registry=registry)
-    root, included = _collect_files(path, errors)
+    problem = path_problem(str(path))
+    if problem:
+        errors.add(Mark(str(path)[:80], 1, 1), f"cannot read the mission: {problem}")
+        return mission
+    root, included = _collect_files(path, errors, trust)
     if root is None:
         return mission
     if world is not None:
         root.data["world"] = str(Path(world).resolve())
     files = [root, *included]
     mission.files = files
+    mission_dir = path.resolve().parent
     for source in files:
         for folder, mark in _path_list(source, "plugins", errors):
+            if not trust.plugin_folders:
+                errors.add(
+                    mark,
+                    f"plugins: {folder}: plugin folders are off (--no-plugin-folders); only "
+                    "installed plugins (entry points) load",
+                )
+                continue
+            untrusted = _untrusted("plugins", folder, mission_dir, trust)
+            if untrusted:
+                errors.add(mark, untrusted)
+                continue
             if not folder.is_dir():
                 errors.add(mark, f"plugins: no such folder {folder}")
                 continue

@@ -26,6 +26,7 @@ from arborist.behaviours.node import DecoratorNode, Node
 from arborist.mission.builtins import builtin_types
 from arborist.mission.errors import suggest
 from arborist.mission.sections import Section
+from arborist.mission.signals import is_signal
 from arborist.mission.types import NodeType
 
 ENTRY_POINT_GROUP = "arborist.plugins"
@@ -238,10 +239,10 @@ class Registry:
                 self.register(entry_point.load(), plugin)
             except PluginError as error:
                 self.problems.append(str(error))
-            except Exception as error:  # a third-party import failure must not stop arborist
-                self.problems.append(
-                    f"plugin '{plugin}': cannot load: {type(error).__name__}: {error}"
-                )
+            except BaseException as error:  # a third-party import failure must not stop arborist
+                if is_signal(error):
+                    raise
+                self.problems.append(f"plugin '{plugin}': cannot load: {_raised(error)}")
 
     def load_folder(self, folder: Path) -> list[str]:
         """Import every .py file in a folder as a plugin module; returns the problems found."""
@@ -257,10 +258,10 @@ class Registry:
                 self.register_module(module, plugin)
             except PluginError as error:
                 problems.append(str(error))
-            except Exception as error:  # user code: report, do not crash validation
-                problems.append(
-                    f"plugin '{plugin}': cannot import: {type(error).__name__}: {error}"
-                )
+            except BaseException as error:  # user code: report, do not crash validation
+                if is_signal(error):
+                    raise
+                problems.append(f"plugin '{plugin}': cannot import: {_raised(error)}")
         return problems
 
     # -- lookup -------------------------------------------------------------------------------
@@ -289,6 +290,15 @@ class Registry:
     def suggestion(self, name: str, extra: Iterable[str] = ()) -> str:
         """' (did you mean ...?)' for a misspelt node type, or ''."""
         return suggest(name, [*self._types, *extra])
+
+
+def _raised(error: BaseException) -> str:
+    """What a plugin raised, in words: 'SystemExit(7) (the plugin called sys.exit)'."""
+    if isinstance(error, SystemExit):
+        return f"SystemExit({error.code!r}) (the plugin's code called sys.exit while importing)"
+    if isinstance(error, RecursionError | MemoryError):
+        return f"{type(error).__name__} while importing"
+    return f"{type(error).__name__}: {error}"
 
 
 def _import_file(module_name: str, path: Path) -> types.ModuleType:

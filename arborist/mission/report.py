@@ -123,10 +123,11 @@ class RunReport:
         )
 
     def write(self, path: str | Path) -> Path:
-        """Write the JSON report (creating folders); returns the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
-        tmp.replace(path)
-        return path
+        """Write the JSON report atomically (creating folders); returns the path.
+
+        Raises arborist.mission.runfiles.RunFileError (an OSError) naming the file when it
+        cannot be written: a folder in the way, a folder that cannot be made, a full disk.
+        """
+        from arborist.mission.runfiles import write_atomic
+
+        return write_atomic(path, json.dumps(self.to_dict(), indent=2) + "\n")

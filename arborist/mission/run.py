@@ -7,7 +7,9 @@
 tools that stop between ticks; run_mission is MissionRun.start() + loop() + finish().
 
 Exit codes: 0 success, 1 mission failure or timeout, 2 invalid mission (nothing moved),
-3 device or runtime error, 130 interrupted (Ctrl-C). The JSON report is written in every case.
+3 device or runtime error, 4 the report could not be written (or another run holds its path),
+130 interrupted (Ctrl-C), 143 terminated (SIGTERM), 129 hung up (SIGHUP). The JSON report is
+written in every case but the last two of these: a run's report is its own, whatever ends it.
 """
 
 from __future__ import annotations
@@ -21,12 +23,14 @@ from typing import Any
 import py_trees
 from py_trees.common import Access, Status
 
+from arborist.mission import signals
 from arborist.mission.build import build_tree
 from arborist.mission.context import Context
 from arborist.mission.errors import Issue
-from arborist.mission.load import Mission
+from arborist.mission.load import Mission, Trust
 from arborist.mission.registry import Registry
 from arborist.mission.report import RunReport
+from arborist.mission.runfiles import ReportLock, RunFileError, clear_run_files
 from arborist.mission.validate import validate_mission
 
 EXIT_CODES = {
@@ -37,6 +41,8 @@ EXIT_CODES = {
     "error": 3,
     "interrupted": 130,
 }
+EXIT_WRITE_ERROR = 4
+"""The report could not be written, or another live run holds its path."""
 
 
 @dataclass
@@ -80,15 +86,27 @@ class RunResult:
     report_path: Path | None
     issues: list[Issue] = field(default_factory=list)
     mission: Mission | None = None
+    write_error: str = ""
+    """Why the report could not be written ('' when it was)."""
+    signum: int | None = None
+    """The signal that interrupted the run, if one did."""
 
     @property
     def exit_code(self) -> int:
+        if self.write_error:
+            return EXIT_WRITE_ERROR
+        if self.outcome == "interrupted" and self.signum is not None:
+            return signals.exit_code(self.signum)
         return EXIT_CODES[self.outcome]
 
 
-def default_report_path(mission_path: str | Path, seed: int) -> Path:
-    """runs/<mission file stem>-<seed>.json under the current folder."""
-    return Path("runs") / f"{Path(mission_path).stem}-{seed}.json"
+def default_report_path(mission_path: str | Path, seed: int, device: str = "sim") -> Path:
+    """runs/<mission file stem>-<device>-<seed>.json under the current folder.
+
+    The device is in the name so that a failed run on one device (a hid run with no board)
+    never replaces the files of a good run on another (the simulator's).
+    """
+    return Path("runs") / f"{Path(mission_path).stem[:100]}-{device}-{seed}.json"
 
 
 def _describe(node: py_trees.behaviour.Behaviour) -> str:
@@ -380,11 +398,24 @@ class MissionRun:
 
     # ---------------------------------------------------------------- ending
     def fail(self, error: BaseException) -> RunResult:
-        """Finish with outcome 'error' for an exception (traceback and kind in the report)."""
-        self.report.extra["error_type"] = type(error).__name__
-        self.report.extra["device_error"] = _is_device_error(error)
-        self.report.extra["traceback"] = "".join(traceback.format_exception(error))
-        return self.finish("error", error_reason(error))
+        """Finish with outcome 'error' for an exception, or any BaseException a node or plugin
+        raised (SystemExit too); traceback and kind in the report. A signal's exception
+        finishes the run as 'interrupted' instead."""
+        if signals.is_signal(error):
+            return self.interrupt(signals.signal_of(error))
+        with signals.deferred():
+            self.report.extra["error_type"] = type(error).__name__
+            self.report.extra["device_error"] = _is_device_error(error)
+            self.report.extra["traceback"] = "".join(traceback.format_exception(error))
+            return self.finish("error", error_reason(error))
+
+    def interrupt(self, signum: int) -> RunResult:
+        """Finish as 'interrupted' by a signal (the arm is held, what was recorded is kept)."""
+        self._signum = signum
+        return self.finish("interrupted", f"{signals.describe(signum)} at tick {self.ticks}")
+
+    _signum: int | None = None
+    _write_error: str = ""
 
     def finish(self, outcome: str, reason: str) -> RunResult:
         """End the run: stop running nodes, hold the arm (unless it succeeded), close the
@@ -397,18 +428,41 @@ class MissionRun:
             raise ValueError(f"unknown outcome {outcome!r}; expected one of {list(EXIT_CODES)}")
         if self.finished:
             return self.result
-        self.outcome, self.reason = outcome, reason
-        self.report.outcome, self.report.reason = outcome, reason
-        close_robot = self.owns_robot and not self.keep_robot_open
-        self.report.errors.extend(self._shut_down(close_robot))
-        if self.report_path is not None:
-            self.report.write(self.report_path)
+        with signals.deferred():  # a signal now is noted; the shut-down and report complete
+            self.outcome, self.reason = outcome, reason
+            self.report.outcome, self.report.reason = outcome, reason
+            close_robot = self.owns_robot and not self.keep_robot_open
+            self.report.errors.extend(self._shut_down(close_robot))
+            late = signals.received()
+            if late is not None and self.outcome != "interrupted":
+                self._signum = late
+                self.outcome = self.report.outcome = "interrupted"
+                self.reason = self.report.reason = (
+                    f"{signals.describe(late)} during the shut-down, after: {outcome}"
+                    + (f": {reason}" if reason else "")
+                )
+            if self.outcome == "interrupted" and self._signum is None:
+                self._signum = late
+            if self.report_path is not None:
+                try:
+                    self.report.write(self.report_path)
+                except RunFileError as error:
+                    self._write_error = str(error)
         return self.result
 
     @property
     def result(self) -> RunResult:
         """The run as run_mission returns it (outcome 'running' until it finishes)."""
-        return RunResult(self.outcome, self.reason, self.report, self.report_path, [], self.mission)
+        return RunResult(
+            self.outcome,
+            self.reason,
+            self.report,
+            self.report_path,
+            [],
+            self.mission,
+            write_error=self._write_error,
+            signum=self._signum,
+        )
 
     def close(self) -> None:
         """Finish an unfinished run ('interrupted') and close the robot it opened; idempotent."""
@@ -416,7 +470,8 @@ class MissionRun:
             self.finish("interrupted", f"the run was closed at tick {self.ticks}")
         if self.owns_robot and self.robot is not None and not self._closed:
             self._closed = True
-            self.robot.close()
+            with signals.deferred():
+                self.robot.close()
 
     @property
     def ticks(self) -> int:
@@ -427,11 +482,8 @@ class MissionRun:
         return self
 
     def __exit__(self, kind: Any, error: BaseException | None, tb: Any) -> None:
-        if not self.finished:
-            if isinstance(error, KeyboardInterrupt):
-                self.finish("interrupted", "interrupted by the user (Ctrl-C)")
-            elif isinstance(error, Exception):
-                self.fail(error)
+        if not self.finished and error is not None:
+            self.fail(error)  # 'interrupted' for a signal, else 'error' (SystemExit too)
         self.close()
 
     def _shut_down(self, close_robot: bool) -> list[str]:
@@ -490,6 +542,7 @@ def run_mission(
     registry: Registry | None = None,
     robot: Any = None,
     connect: Connector | None = None,
+    trust: Trust | None = None,
 ) -> RunResult:
     """Validate and run a mission to its end; never raises for a bad mission or device fault.
 
@@ -499,36 +552,88 @@ def run_mission(
     TickSnapshot; an observer's optional close() is called when the run ends. record: also write
     the tree log and telemetry beside the report, for `arborist replay`. view: also open a live
     meshcat view (implies record); off by default so library callers and tests start no server.
-    `arborist run` records always and opens the view unless --no-view. See MissionRun.
+    `arborist run` records always and opens the view unless --no-view. trust: where plugin
+    code may come from (see arborist.mission.load.Trust). See MissionRun.
+
+    The report path is locked for the run (a second live run on it is refused: exit 4), and the
+    previous run's report and recordings there are removed before validation's result is known.
     """
     path = Path(mission)
-    report_path = Path(report_path) if report_path else default_report_path(path, seed)
-    loaded, issues = validate_mission(path, registry, world=world)
-    if issues:
-        report = RunReport(loaded.name, device or loaded.device, seed, clock=lambda: 0.0)
-        report.outcome = "invalid"
-        report.reason = f"{len(issues)} validation error(s); nothing was run"
-        report.errors = [str(issue) for issue in issues]
-        return RunResult(
-            "invalid", report.reason, report, report.write(report_path), issues, loaded
-        )
-    run = MissionRun(
-        loaded,
-        device=device,
-        seed=seed,
-        realtime=realtime,
-        report_path=report_path,
-        observers=observers,
-        view=view,
-        record=record,
-        robot=robot,
-        connect=connect,
-    )
+    report = RunReport(path.stem, device or "sim", seed, clock=lambda: 0.0)
+    run: MissionRun | None = None
+    lock: ReportLock | None = None
     try:
-        run.start()
-        outcome, reason = run.loop()
-    except KeyboardInterrupt:
-        return run.finish("interrupted", "interrupted by the user (Ctrl-C)")
-    except Exception as error:
-        return run.fail(error)
-    return run.finish(outcome, reason)
+        loaded, issues = validate_mission(path, registry, world=world, trust=trust)
+        report.mission, report.device = loaded.name, device or loaded.device
+        if report_path is None:
+            report_path = default_report_path(path, seed, report.device)
+        report_path = Path(report_path)
+        lock = ReportLock(report_path)
+        lock.acquire()
+        # (recordings the caller writes through its own observers are the caller's to clear)
+        report.errors.extend(clear_run_files(report_path, recordings=record or view))
+        if issues:
+            report.outcome = "invalid"
+            report.reason = f"{len(issues)} validation error(s); nothing was run"
+            report.errors = [str(issue) for issue in issues]
+            return _written(
+                RunResult("invalid", report.reason, report, report_path, issues, loaded)
+            )
+        run = MissionRun(
+            loaded,
+            device=device,
+            seed=seed,
+            realtime=realtime,
+            report_path=report_path,
+            observers=observers,
+            view=view,
+            record=record,
+            robot=robot,
+            connect=connect,
+        )
+        try:
+            run.start()
+            outcome, reason = run.loop()
+        except BaseException as error:  # SystemExit from a node too: arm held, report written
+            return run.fail(error)
+        return run.finish(outcome, reason)
+    except RunFileError as error:  # the lock, or clearing: nothing was run
+        result = RunResult("error", str(error), report, None)
+        result.write_error = str(error)
+        return result
+    except BaseException as error:
+        if not signals.is_signal(error):
+            raise
+        if run is not None:  # interrupted in between: still finish the run
+            return run.interrupt(signals.signal_of(error))
+        with signals.deferred():
+            signum = signals.signal_of(error)
+            report.outcome, report.reason = (
+                "interrupted",
+                f"{signals.describe(signum)} before the run started",
+            )
+            if report_path is None:
+                report_path = default_report_path(path, seed, report.device)
+            result = RunResult(
+                "interrupted", report.reason, report, Path(report_path), signum=signum
+            )
+            if lock is None:
+                lock = ReportLock(report_path)
+            if not lock.held:
+                try:
+                    lock.acquire()
+                except RunFileError:
+                    return result  # the path is another live run's: leave it alone
+            return _written(result)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _written(result: RunResult) -> RunResult:
+    """Write a result's report (no run made it); a failure goes to write_error."""
+    try:
+        result.report.write(result.report_path)
+    except RunFileError as error:
+        result.write_error = str(error)
+    return result

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from arborist.mission.errors import ErrorCollector, Issue, suggest
-from arborist.mission.load import Mission, load_mission
+from arborist.mission.load import Mission, Trust, load_mission
 from arborist.mission.registry import Registry
 from arborist.mission.types import NodeSpec
 
@@ -44,23 +44,82 @@ def _check_nodes(mission: Mission, errors: ErrorCollector) -> None:
                 spec.node_type.check(spec, scope)
 
 
-def _check_recursion(mission: Mission, errors: ErrorCollector) -> None:
-    def refs(spec: NodeSpec) -> list[NodeSpec]:
-        return [s for s in spec.walk() if s.subtree is not None]
+#: The most nodes a mission's tree may have once its subtrees are expanded (each use is a copy).
+MAX_TREE_NODES = 10_000
+#: The longest chain of subtrees using subtrees.
+MAX_SUBTREE_DEPTH = 32
+#: The deepest the expanded tree may nest (levels of nodes, from the root).
+MAX_TREE_DEPTH = 100
 
-    def visit(name: str, chain: list[str]) -> None:
-        spec = mission.subtrees.get(name)
-        if spec is None:
-            return
-        for ref in refs(spec):
-            if ref.subtree in chain or ref.subtree == name:
-                cycle = " -> ".join([*chain, name, ref.subtree])
-                errors.add(ref.mark, f"subtree recursion: {cycle}")
-            elif ref.subtree is not None:
-                visit(ref.subtree, [*chain, name])
 
-    for name in mission.subtrees:
-        visit(name, [])
+class _TreeTooBigError(Exception):
+    """The expanded tree passed a limit (already reported); later checks would not end."""
+
+
+def _check_expansion(mission: Mission, errors: ErrorCollector) -> bool:
+    """Report subtree recursion, and a tree too big or nested too deep once its subtrees are
+    expanded (a fan-out of subtrees doubles at each level); False when later checks, the build
+    and the run must not walk it.
+
+    (nodes, depth) are memoized per subtree, so this costs the written tree, not the expanded
+    one, and recursion stays within MAX_TREE_DEPTH frames.
+    """
+    measured: dict[str, tuple[int, int]] = {}
+    total = 0
+
+    def limit(spec: NodeSpec, message: str) -> None:
+        errors.add(spec.mark, message)
+        raise _TreeTooBigError
+
+    def measure(spec: NodeSpec, chain: tuple[str, ...], level: int) -> tuple[int, int]:
+        """(nodes, depth) of spec with its subtrees expanded; `level`: its depth in the tree."""
+        name = spec.subtree
+        if name is not None:
+            if name in chain:
+                cycle = " -> ".join([*chain[chain.index(name) :], name])
+                errors.add(spec.mark, f"subtree recursion: {cycle}")
+                return 0, 0
+            if name not in mission.subtrees:
+                return 0, 0
+            if name not in measured:
+                if len(chain) >= MAX_SUBTREE_DEPTH:
+                    shown = [*chain[:2], "...", *chain[-2:]] if len(chain) > 5 else list(chain)
+                    limit(
+                        spec,
+                        f"subtrees nest more than {MAX_SUBTREE_DEPTH} deep: "
+                        + " -> ".join([*shown, name]),
+                    )
+                measured[name] = measure(mission.subtrees[name], (*chain, name), level)
+            nodes, depth = measured[name]
+        else:
+            nodes, depth = 1, 1
+            for child in spec.children:
+                child_nodes, child_depth = measure(child, chain, level + 1)
+                nodes += child_nodes
+                depth = max(depth, child_depth + 1)
+        if level + depth > MAX_TREE_DEPTH:
+            limit(
+                spec,
+                f"the tree nests more than {MAX_TREE_DEPTH} nodes deep once its "
+                "subtrees are expanded",
+            )
+        if nodes > MAX_TREE_NODES:
+            limit(
+                spec,
+                f"the tree has more than {MAX_TREE_NODES} nodes once its subtrees "
+                "are expanded (each use of a subtree is a copy)",
+            )
+        return nodes, depth
+
+    try:
+        for name, body in mission.subtrees.items():
+            if name not in measured:
+                measured[name] = measure(body, (name,), 0)
+        if mission.tree is not None:
+            total = measure(mission.tree, (), 0)[0]
+    except _TreeTooBigError:
+        return False
+    return total <= MAX_TREE_NODES
 
 
 def _flow(
@@ -111,17 +170,23 @@ def _flow(
 def check_mission(mission: Mission, errors: ErrorCollector) -> None:
     """Run the whole-mission checks, adding problems to `errors`."""
     _check_nodes(mission, errors)
-    _check_recursion(mission, errors)
-    if mission.tree is not None:
+    if _check_expansion(mission, errors) and mission.tree is not None:
         _flow(mission.tree, set(mission.blackboard), mission, errors, (), set())
 
 
 def validate_mission(
-    path: str | Path, registry: Registry | None = None, *, world: str | Path | None = None
+    path: str | Path,
+    registry: Registry | None = None,
+    *,
+    world: str | Path | None = None,
+    trust: Trust | None = None,
 ) -> tuple[Mission, list[Issue]]:
-    """Load and check a mission; returns it with every problem found (empty when valid)."""
+    """Load and check a mission; returns it with every problem found (empty when valid).
+
+    Validating runs the code of the mission's plugin folders (see `Trust`).
+    """
     errors = ErrorCollector()
-    mission = load_mission(path, errors, registry, world=world)
+    mission = load_mission(path, errors, registry, world=world, trust=trust)
     if not errors.issues or mission.tree is not None:
         check_mission(mission, errors)
     return mission, sorted(set(errors.issues))

@@ -11,19 +11,61 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
+import subprocess
+import sys
+import time
 from typing import Any
 
 import numpy as np
 
 SOCKET_TIMEOUT_MS = 3000
+SERVER_START_S = 20.0
+VIEW_HOST_ENV = "ARBORIST_VIEW_HOST"
+"""The address the view's web server listens on (`arborist run --view-host`); default
+127.0.0.1. Anything else shows the cell to whoever can reach that address."""
 
 
 class ViewError(RuntimeError):
     """The live view could not start or lost its meshcat server."""
 
 
+def view_host() -> str:
+    """The web server's listening address: ARBORIST_VIEW_HOST, else 127.0.0.1."""
+    return os.environ.get(VIEW_HOST_ENV, "").strip() or "127.0.0.1"
+
+
+def start_server(web_host: str | None = None) -> tuple[subprocess.Popen, str]:
+    """Start arborist's meshcat server (web side on web_host, ZeroMQ on loopback; it dies with
+    this process); returns the process and its ZeroMQ URL."""
+    from arborist.view.lifetime import PARENT_ARG
+
+    args = [sys.executable, "-m", "arborist.view.meshcat_server"]
+    args += ["--web-host", web_host or view_host(), PARENT_ARG, str(os.getpid())]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + SERVER_START_S
+    assert proc.stdout is not None
+    zmq_url = None
+    import select
+
+    while zmq_url is None:
+        ready, _, _ = select.select([proc.stdout], [], [], max(0.0, deadline - time.monotonic()))
+        line = proc.stdout.readline().decode("utf-8", "replace").strip() if ready else ""
+        if line.startswith("zmq_url="):
+            zmq_url = line.removeprefix("zmq_url=")
+        elif not ready or (not line and proc.poll() is not None):
+            proc.kill()
+            proc.wait()
+            raise ViewError(f"the meshcat server did not start (exit status {proc.returncode})")
+    return proc, zmq_url
+
+
 class MeshcatSink:
-    """Scene commands to a meshcat server (started here unless zmq_url names a running one)."""
+    """Scene commands to a meshcat server (started here unless zmq_url names a running one).
+
+    The server started here listens on view_host() (127.0.0.1 unless ARBORIST_VIEW_HOST says
+    otherwise) and dies with this process.
+    """
 
     def __init__(self, zmq_url: str | None = None, timeout_ms: int = SOCKET_TIMEOUT_MS):
         try:
@@ -37,10 +79,14 @@ class MeshcatSink:
         self._commands = commands
         self._path_type = Path
         self._paths: dict[str, Any] = {}
+        self._server: subprocess.Popen | None = None
+        if zmq_url is None:
+            self._server, zmq_url = start_server()
         try:
             with contextlib.redirect_stdout(io.StringIO()):
                 self._vis = meshcat.Visualizer(zmq_url=zmq_url)
         except Exception as error:
+            self._stop_server()
             raise ViewError(f"could not start the meshcat server: {error}") from error
         self._window = self._vis.window
         socket = self._window.zmq_socket
@@ -49,7 +95,7 @@ class MeshcatSink:
         socket.setsockopt(zmq.LINGER, 0)
         self.url: str = self._vis.url()
         self.zmq_url: str = self._window.zmq_url
-        proc = getattr(self._window, "server_proc", None)
+        proc = self._server
         self.server_pid: int | None = proc.pid if proc is not None else None
 
     def _path(self, path: str) -> Any:
@@ -94,7 +140,10 @@ class MeshcatSink:
         """Close the socket and stop the server process this sink started."""
         with contextlib.suppress(Exception):
             self._window.zmq_socket.close(linger=0)
-        proc = getattr(self._window, "server_proc", None)
+        self._stop_server()
+
+    def _stop_server(self) -> None:
+        proc = self._server
         if proc is not None and proc.poll() is None:
             proc.terminate()
             try:
@@ -102,6 +151,9 @@ class MeshcatSink:
             except Exception:
                 proc.kill()
                 proc.wait()
+        if proc is not None and proc.stdout is not None:
+            with contextlib.suppress(Exception):
+                proc.stdout.close()
 
 
 class RecordingSink:

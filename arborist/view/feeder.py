@@ -48,6 +48,7 @@ from typing import IO, Any
 from arborist.robot import RobotDescription
 from arborist.view.arm_model import LinkMesh
 from arborist.view.backend import MeshcatSink, ViewError
+from arborist.view.lifetime import PARENT_ARG, die_with_parent
 from arborist.view.scene import STATE_KINDS, Scene, apply_state
 
 START_TIMEOUT_S = 20.0
@@ -333,7 +334,7 @@ class FeederLink:
         zmq_url: str | None = None,
         rate_hz: float = 60.0,
     ):
-        args = [sys.executable, "-m", "arborist.view.feeder"]
+        args = [sys.executable, "-m", "arborist.view.feeder", PARENT_ARG, str(os.getpid())]
         if zmq_url:
             args += ["--zmq-url", zmq_url]
         self._proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
@@ -434,7 +435,7 @@ class FeederLink:
             return
         try:
             with open(f"/proc/{pid}/cmdline", "rb") as cmdline:
-                if b"meshcat.servers.zmqserver" not in cmdline.read():
+                if b"arborist.view.meshcat_server" not in cmdline.read():
                     return
             os.kill(pid, signal.SIGTERM)
         except (OSError, ValueError):
@@ -480,7 +481,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the feeder process (`python -m arborist.view.feeder`)."""
     parser = argparse.ArgumentParser(description="arborist live view feeder (internal)")
     parser.add_argument("--zmq-url", default=None)
+    parser.add_argument(PARENT_ARG, type=int, default=None)
     args = parser.parse_args(argv)
+    die_with_parent(args.parent_pid)  # no feeder, and so no meshcat server, outlives the run
     return serve(args.zmq_url, sys.stdin.buffer, sys.stdout)
 
 
