@@ -14,6 +14,7 @@ Detector with the calibration, the colours and the world's workspace as the dete
 
 from __future__ import annotations
 
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,8 +57,9 @@ def check_camera(value: Any, scope: Scope) -> None:
         if key not in _FIELDS:
             scope.error(f"camera: unknown field '{key}'; expected {', '.join(_FIELDS)}", key)
     source = data.get("source", "sim")
-    if isinstance(source, bool) or not isinstance(source, str | int):
-        scope.error(f"camera: source: expected 'sim', an index or a path, got {source!r}", "source")
+    problem = source_problem(source, scope.base_dir)
+    if problem:
+        scope.error(f"camera: source: {problem}", "source")
     at = () if isinstance(value, str) else ("calibration",)
     calibration = data.get("calibration")
     if not isinstance(calibration, str):
@@ -88,6 +90,41 @@ def check_camera(value: Any, scope: Scope) -> None:
             scope.error(f"camera: {error}", "colours", name)
 
 
+#: The highest camera index accepted (OpenCV's backends count a few dozen at most).
+MAX_CAMERA_INDEX = 63
+
+
+def source_problem(source: Any, base_dir: Path) -> str | None:
+    """What is wrong with a camera source, as far as can be checked without opening it (an
+    index in 0..MAX_CAMERA_INDEX, a device that exists, a file or folder that exists), or None.
+    OpenCV never sees a negative index (some backends crash on one)."""
+    if isinstance(source, bool) or not isinstance(source, str | int):
+        return f"expected 'sim', an index or a path, got {source!r}"
+    if isinstance(source, str) and source.strip().lstrip("+-").isdigit():
+        source = int(source)
+    if isinstance(source, int):
+        if not 0 <= source <= MAX_CAMERA_INDEX:
+            return f"a camera index is 0..{MAX_CAMERA_INDEX}, got {source}"
+        return None
+    if source == "sim":
+        return None
+    from arborist.mission.load import user_path
+
+    path = user_path(source, base_dir) if not source.startswith("/dev/") else Path(source)
+    if isinstance(path, str):
+        return f"{source[:80]!r}: {path}"
+    try:
+        info = path.stat()
+    except OSError as error:
+        return f"{path}: cannot open it: {error.strerror or error}"
+    if source.startswith("/dev/"):
+        if not stat.S_ISCHR(info.st_mode):
+            return f"{path} is not a camera device"
+    elif not (stat.S_ISREG(info.st_mode) or stat.S_ISDIR(info.st_mode)):
+        return f"{path} is neither a video file nor an image folder"
+    return None
+
+
 @dataclass
 class CameraRig:
     """A camera source opened on first read, its calibration and the colours to look for."""
@@ -114,7 +151,8 @@ class CameraRig:
     ) -> Detector:
         """A Detector for these colours (default: all), limited to the world's workspace."""
         known = {c.name: c for c in self.colours}
-        chosen = [known[c] for c in colours] if colours else list(self.colours)
+        # a colour named twice is looked for once (the detector wants unique names)
+        chosen = [known[c] for c in dict.fromkeys(colours)] if colours else list(self.colours)
         world = self.context.resources.get("world") if self.context is not None else None
         region = world.workspace if world is not None else None
         return Detector(self.calibration, chosen, object_height_m=object_height_m, region=region)
@@ -131,7 +169,9 @@ def build_camera(value: Any, context: Any) -> CameraRig:
     base_dir = Path(context.mission.path).resolve().parent
     data = _as_mapping(value)
     source = data.get("source", "sim")
-    if isinstance(source, str) and source != "sim" and not source.isdigit():
+    if isinstance(source, str) and source.strip().isdigit():
+        source = int(source)
+    if isinstance(source, str) and source != "sim":
         source = str(_resolve(source, base_dir)) if not source.startswith("/dev/") else source
     colours = dict(BUILTIN_COLOURS)
     for name, thresholds in data.get("colours", {}).items():

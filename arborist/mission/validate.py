@@ -167,9 +167,52 @@ def _flow(
     return written
 
 
+def _check_blackboard_types(mission: Mission, errors: ErrorCollector) -> None:
+    """A `blackboard:` value a node's input reads must have the port's type, unless some node
+    writes that key too (then the run decides which value it reads)."""
+    from arborist.behaviours.params import check_type, type_label
+
+    specs = [s for root in [*mission.subtrees.values(), mission.tree] if root for s in root.walk()]
+    typed = [s for s in specs if s.node_type is not None]
+    written = {s.keys[p] for s in typed for p in s.node_type.outputs if p in s.keys}
+    for spec in typed:
+        for name, port in spec.node_type.inputs.items():
+            key = spec.keys.get(name)
+            if key is None or key in written or key not in mission.blackboard:
+                continue
+            _, problem = check_type(port.kind, mission.blackboard[key])
+            if problem:
+                errors.add(
+                    _blackboard_mark(mission, key),
+                    f"blackboard: '{key}' is read by {spec.type} '{spec.name}' ({spec.mark}) as "
+                    f"{type_label(port.kind)}: {problem}",
+                )
+
+
+def _blackboard_mark(mission: Mission, key: str):
+    return mission.files[0].mark("blackboard", key) if mission.files else mission.tree.mark
+
+
+def _check_camera_world(mission: Mission, errors: ErrorCollector) -> None:
+    """The simulated camera renders the mission's world: a `camera:` with source sim (the
+    default) needs a `world:`."""
+    camera = mission.sections.get("camera", mission.camera)
+    if camera is None or mission.world is not None or not mission.files:
+        return
+    source = camera.get("source", "sim") if isinstance(camera, dict) else "sim"
+    if source == "sim":
+        errors.add(
+            mission.files[0].mark("camera"),
+            "camera: the simulated camera (source: sim) films the mission's world; add a "
+            "'world:' file (or give --world), or a real camera source",
+        )
+
+
 def check_mission(mission: Mission, errors: ErrorCollector) -> None:
     """Run the whole-mission checks, adding problems to `errors`."""
     _check_nodes(mission, errors)
+    _check_camera_world(mission, errors)
+    _check_blackboard_types(mission, errors)
     if _check_expansion(mission, errors) and mission.tree is not None:
         _flow(mission.tree, set(mission.blackboard), mission, errors, (), set())
 

@@ -122,7 +122,9 @@ def open_camera(
         return SimCamera(world, camera, settings)
     if isinstance(spec, bool):
         raise CameraError(f"camera spec must be 'sim', an index or a path, got {spec!r}")
-    if isinstance(spec, int) or (isinstance(spec, str) and spec.isdigit()):
+    if isinstance(spec, int) or (isinstance(spec, str) and spec.lstrip("-").isdigit()):
+        if int(spec) < 0:  # some OpenCV backends crash on a negative index
+            raise CameraError(f"camera index must be >= 0, got {spec}")
         return VideoCaptureSource(int(spec))
     path = Path(spec)
     if str(path).startswith("/dev/"):
