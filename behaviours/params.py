@@ -73,9 +73,13 @@ def check_type(kind: Any, value: Any) -> tuple[Any, str | None]:
     if kind is float:
         if not _is_number(value):
             return value, f"expected a number, got {_describe(value)}"
-        if not math.isfinite(value):
+        try:
+            number = float(value)
+        except OverflowError:  # an integer too large for a float
+            return value, f"must be finite, got an integer of {len(str(value))} digits"
+        if not math.isfinite(number):
             return value, f"must be finite, got {value}"
-        return float(value), None
+        return number, None
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
             return value, f"expected a whole number, got {_describe(value)}"

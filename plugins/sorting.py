@@ -14,6 +14,7 @@ duplicate rules, and bins the mission's world does not have. The built resource 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -113,6 +114,14 @@ def _world_bins(scope: Scope) -> tuple[list[str], str] | None:
     return [b.name for b in loaded.bins], f"world '{loaded.name}' ({path.name})"
 
 
+def _finite(value: int | float) -> bool:
+    """A number a float holds, finite (an integer too large for a float is not)."""
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
 def _check_classes(value: Any, scope: Scope) -> dict[str, Any]:
     classes = value.get("weight_classes_g")
     if classes is None:
@@ -128,6 +137,7 @@ def _check_classes(value: Any, scope: Scope) -> dict[str, Any]:
             not isinstance(span, list)
             or len(span) != 2
             or any(isinstance(v, bool) or not isinstance(v, int | float) for v in span)
+            or not all(_finite(v) for v in span)
         ):
             scope.error(f"sorting: weight class '{name}': expected [low_g, high_g], got {span!r}",
                         "weight_classes_g", name)  # fmt: skip

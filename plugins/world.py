@@ -28,7 +28,8 @@ def check_world(value: Any, scope: Scope) -> None:
         return
     path = Path(value)
     if not path.is_file():
-        scope.error(f"world: no such file {path}")
+        what = "not a regular file" if path.exists() else "no such file"
+        scope.error(f"world: {what}: {path}")
         return
     try:
         load_cell_world(path)

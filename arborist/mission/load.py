@@ -204,7 +204,8 @@ def _collect_files(
                 errors.add(mark, untrusted)
                 continue
             if not include.is_file():
-                errors.add(mark, f"include: no such file {include}")
+                what = "not a regular file" if include.exists() else "no such file"
+                errors.add(mark, f"include: {what} {include}")
                 continue
             done.add(resolved)
             child = _read(include, errors, mark)
@@ -323,14 +324,15 @@ def _sections(mission: Mission, root: SourceFile, registry: Registry, errors: Er
             continue
         value = root.data[name]
         if registry.section(name) is not None:
-            setattr(mission, name, mission.sections[name])
+            setattr(mission, name, mission.sections.get(name))
         elif isinstance(value, str) and value.strip():
             path = user_path(value, root.base_dir)
             if isinstance(path, str):
                 errors.add(root.mark(name), f"{name}: {value[:80]!r}: {path}")
                 continue
             if not path.is_file():
-                errors.add(root.mark(name), f"{name}: no such file {path}")
+                what = "not a regular file" if path.exists() else "no such file"
+                errors.add(root.mark(name), f"{name}: {what}: {path}")
             setattr(mission, name, str(path))
         else:
             errors.add(root.mark(name), f"{name}: expected a path to a file, got {value!r}")
