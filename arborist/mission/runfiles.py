@@ -25,6 +25,9 @@ from pathlib import Path
 class RunFileError(OSError):
     """A report or recording file could not be written; the message names it and why."""
 
+    def __str__(self) -> str:
+        return str(self.strerror or super().__str__())
+
 
 class ReportBusyError(RunFileError):
     """Another live run holds this report path."""
@@ -137,8 +140,9 @@ class ReportLock:
             except OSError:
                 same = False
             if same:
-                os.ftruncate(fd, 0)
-                os.write(fd, f"{os.getpid()}\n".encode())
+                with contextlib.suppress(OSError):  # the pid is for messages only
+                    os.ftruncate(fd, 0)
+                    os.write(fd, f"{os.getpid()}\n".encode())
                 self._fd = fd
                 return
             os.close(fd)
