@@ -47,6 +47,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_false",
         help=f"no live meshcat view (also when {NO_VIEW_ENV} is set to anything but 0)",
     )
+    # A campaign case on its own (docs/campaigns.md): what a campaign summary's commands use.
+    case = run.add_argument_group("campaign case (arborist.campaign)")
+    case.add_argument("--faults", type=Path, help="fault mix file; faults drawn from --seed")
+    case.add_argument(
+        "--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+        help="override a node parameter (repeatable)",
+    )  # fmt: skip
     run.set_defaults(handler=_run, realtime=False)
 
     validate = subparsers.add_parser("validate", help="check a mission; list every error")
@@ -106,18 +113,23 @@ def _run(args: argparse.Namespace) -> int:
     registry = default_registry()
     _warn_problems(registry)
     terminal = TerminalView()
-    result = run_mission(
-        args.mission,
-        device=args.device,
-        world=args.world,
-        seed=args.seed,
-        realtime=args.realtime,
-        report_path=args.report,
-        observers=[terminal],
-        view=view_wanted(args.view),
-        record=True,
-        registry=registry,
-    )
+    if args.faults or args.set:
+        result = _run_case(args, terminal)
+        if result is None:
+            return EXIT_INVALID
+    else:
+        result = run_mission(
+            args.mission,
+            device=args.device,
+            world=args.world,
+            seed=args.seed,
+            realtime=args.realtime,
+            report_path=args.report,
+            observers=[terminal],
+            view=view_wanted(args.view),
+            record=True,
+            registry=registry,
+        )
     if result.issues:
         _print_issues(result.issues)
     report = result.report
@@ -134,6 +146,25 @@ def _run(args: argparse.Namespace) -> int:
     if not result.issues and run_files(result.report_path).tree.is_file():
         print(f"replay: arborist replay {result.report_path}", file=stream)
     return result.exit_code
+
+
+def _run_case(args: argparse.Namespace, terminal):
+    """`run --faults/--set`: one campaign case (arborist.campaign.single); None if invalid."""
+    from arborist.campaign import CampaignError
+    from arborist.campaign.single import run_one
+
+    if args.realtime:
+        print("arborist: --faults/--set run in simulated time; drop --realtime", file=sys.stderr)
+        return None
+    try:
+        return run_one(
+            args.mission, seed=args.seed, device=args.device, world=args.world,
+            faults=args.faults, settings=args.set, report_path=args.report,
+            observers=[terminal], record=True, view=view_wanted(args.view),
+        )  # fmt: skip
+    except CampaignError as error:
+        print(f"arborist: {error}", file=sys.stderr)
+        return None
 
 
 def _tree(args: argparse.Namespace) -> int:

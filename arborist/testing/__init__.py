@@ -16,7 +16,9 @@ docs/testing-missions.md.
 
 Modules: harness (MissionHarness: build, tick, script, read), assertions (assert_* and failure
 messages), recording (per-tick node visits), patterns (status patterns with `...`), faults
-(device faults on mock and sim), world_script (objects, weights, world faults), pytest_plugin.
+(device faults on mock and sim), world_script (objects, weights, world faults), campaigns
+(`campaign(...)`: a mission over many seeds and faults, with assertions on the success rate
+and the reasons; docs/campaigns.md), pytest_plugin.
 Names are imported on first use, so loading the pytest plugin costs nothing until a test
 asks for a harness.
 """
@@ -27,6 +29,7 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
+    "CampaignCheck": "arborist.testing.campaigns",
     "DeviceFaults": "arborist.testing.faults",
     "UnsupportedFaultError": "arborist.testing.faults",
     "FaultyTransport": "arborist.testing.faults",
@@ -36,6 +39,7 @@ _EXPORTS = {
     "Visit": "arborist.testing.recording",
     "WorldScript": "arborist.testing.world_script",
     "as_status": "arborist.testing.patterns",
+    "campaign": "arborist.testing.campaigns",
     "collapse": "arborist.testing.patterns",
     "matches": "arborist.testing.patterns",
 }

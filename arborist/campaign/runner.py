@@ -1,0 +1,216 @@
+"""Running a campaign's cases on Dask: a local cluster of worker processes, or a scheduler.
+
+    result = run_campaign(spec, "runs/campaign-sort", workers=2)       # a LocalCluster
+    result = run_campaign(spec, "runs/campaign-sort", scheduler="tcp://10.0.0.5:8786")
+    result = run_campaign(spec, "runs/campaign-sort", workers=0)       # in this process
+
+Workers are processes with one thread each (a run holds the GIL, and py_trees' blackboard is
+global to a process). Each task is one case as a small dict (mission path, world path, seed,
+drawn faults, settings); the worker loads the mission once and keeps it
+(arborist.campaign.execute). At most a few cases per worker are in flight, so a campaign of any
+size holds little memory on the client; results go to the store as they finish. Cases the
+store already has are skipped (resume). Ctrl-C stores what finished, closes the cluster and
+re-raises KeyboardInterrupt.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
+from pathlib import Path
+from typing import Any
+
+from arborist.campaign.cases import CampaignSpec, Case
+from arborist.campaign.errors import CampaignError
+from arborist.campaign.execute import run_case
+from arborist.campaign.result import CampaignResult
+from arborist.campaign.store import ResultStore
+
+__all__ = ["default_workers", "run_campaign"]
+
+IN_FLIGHT_PER_WORKER = 3
+"""Cases submitted ahead per worker: enough to keep it busy, few enough to stay small."""
+
+
+def default_workers() -> int:
+    """One worker per core this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class _Progress:
+    """A rich progress bar on stderr: cases done, failures so far, time left."""
+
+    def __init__(self, total: int, done: int, failures: int, enabled: bool):
+        self.failures = failures
+        self.bar = None
+        if not enabled:
+            return
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.bar = Progress(
+            TextColumn("campaign"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("cases, [bold red]{task.fields[failures]}[/] failed"),
+            TimeElapsedColumn(),
+            TextColumn("left"),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+        )
+        self.task = self.bar.add_task("cases", total=total, completed=done, failures=failures)
+        self.bar.start()
+
+    def advance(self, success: bool) -> None:
+        self.failures += not success
+        if self.bar is not None:
+            self.bar.update(self.task, advance=1, failures=self.failures)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+@contextmanager
+def _client(workers: int, scheduler: str | None) -> Iterator[tuple[Any, int]]:
+    """A Dask client and its worker count; a LocalCluster it started is closed on exit."""
+    from distributed import Client, LocalCluster
+
+    with ExitStack() as stack:
+        if scheduler is not None:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout="10s"))
+            except (OSError, TimeoutError) as error:
+                raise CampaignError(f"--scheduler {scheduler}: cannot connect ({error})") from None
+            count = len(client.scheduler_info().get("workers", {}))
+            if count == 0:
+                client.wait_for_workers(1, timeout=60)
+                count = len(client.scheduler_info().get("workers", {}))
+        else:
+            cluster = stack.enter_context(
+                LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
+            )
+            client = stack.enter_context(Client(cluster))
+            count = workers
+        yield client, max(1, count)
+
+
+def _in_process(cases: list[Case]) -> Iterator[dict[str, Any]]:
+    for case in cases:
+        yield run_case(case.to_dict())
+
+
+def _on_cluster(cases: list[Case], client: Any, workers: int) -> Iterator[dict[str, Any]]:
+    from distributed import as_completed
+
+    pending = iter(cases)
+    by_key: dict[str, Case] = {}
+
+    def submit() -> Any:
+        case = next(pending, None)
+        if case is None:
+            return None
+        future = client.submit(run_case, case.to_dict(), key=f"case-{case.key}", pure=False)
+        by_key[future.key] = case
+        return future
+
+    queue = as_completed(
+        [f for f in (submit() for _ in range(workers * IN_FLIGHT_PER_WORKER)) if f is not None]
+    )
+    try:
+        for future in queue:
+            case = by_key.pop(future.key)
+            try:
+                record = future.result()
+            except CampaignError:
+                raise
+            except Exception as error:
+                raise CampaignError(
+                    f"case {case.index} (seed {case.seed}, world {case.world or '-'}) failed on "
+                    f"a worker: {type(error).__name__}: {error}"
+                ) from error
+            following = submit()
+            if following is not None:
+                queue.add(following)
+            yield record
+    finally:
+        for future in list(queue.futures):
+            future.cancel()
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    folder: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = False,
+    on_case: Callable[[dict[str, Any]], None] | None = None,
+    flush_rows: int = 64,
+) -> CampaignResult:
+    """Run every case of `spec` not yet in the store at `folder`; the stored rows.
+
+    workers: local worker processes (default: the cores; 0 runs in this process).
+    scheduler: a Dask scheduler address (tcp://HOST:PORT) to use instead of a local cluster.
+    progress: show a progress bar on stderr. on_case: called with each finished case's record
+    after it is buffered (tests use it to interrupt). CampaignError when a case cannot run on
+    a worker (e.g. the worker's copy of the mission differs).
+    """
+    if workers is not None and workers < 0:
+        raise CampaignError(f"--workers {workers}: expected 0 (in this process) or more")
+    workers = default_workers() if workers is None else workers
+    cases = spec.cases()
+    store = ResultStore(folder, flush_rows=flush_rows)
+    store.write_manifest({**spec.describe(), "cases": len(cases)})
+    done = store.done_keys()
+    todo = [c for c in cases if c.key not in done]
+    keys = {c.key for c in cases}
+    stored_failures = sum(1 for r in store.rows(keys)[0] if not r["success"])
+    bar = _Progress(len(cases), len(cases) - len(todo), stored_failures, progress)
+    started = time.perf_counter()
+    ran = 0
+    try:
+        with ExitStack() as stack:
+            if todo and (scheduler is not None or workers > 0):
+                client, count = stack.enter_context(_client(workers, scheduler))
+                records = _on_cluster(todo, client, count)
+            else:
+                records = _in_process(todo)
+            for record in records:
+                store.add(record)
+                ran += 1
+                bar.advance(record["case"]["success"])
+                if on_case is not None:
+                    on_case(record)
+    finally:
+        store.flush()
+        bar.close()
+    case_rows, object_rows = store.rows(keys)
+    return CampaignResult(
+        spec,
+        Path(folder),
+        case_rows,
+        object_rows,
+        ran=ran,
+        skipped=len(cases) - len(todo),
+        wall_s=time.perf_counter() - started,
+    )
