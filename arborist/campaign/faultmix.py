@@ -164,6 +164,8 @@ def _rule(f: _Fields, item: Any, path: tuple) -> FaultRule:
             f.text(dict(enumerate(names)), (*path, "objects"), i) for i in range(len(names))
         )
     fields: dict[str, Any] = {}
+    for key in required:
+        f.get(item, path, key)  # "missing field" at the fault's position
     for key in (*required, *optional):
         if key not in item:
             fields[key] = optional[key]
