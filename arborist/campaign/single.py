@@ -32,7 +32,7 @@ def run_one(
     view: bool = False,
 ) -> Any:
     """Run the campaign case for this seed, world, fault mix and `node.param=value` settings;
-    the RunResult (report written at report_path, default runs/<mission>-<seed>.json).
+    the RunResult (report written at report_path, default runs/<mission>-<device>-<seed>.json).
     CampaignError for a bad fault mix, setting or mission."""
     from arborist.campaign.execute import execute
     from arborist.mission.run import default_report_path
@@ -52,7 +52,7 @@ def run_one(
         device=device,
     )
     (case,) = spec.cases()
-    path = Path(report_path) if report_path else default_report_path(mission, seed)
+    path = Path(report_path) if report_path else default_report_path(mission, seed, case.device)
     result, _ = execute(case, observers=observers, record=record, view=view, report_path=path)
     if case.faults:
         result.report.extra["campaign_faults"] = case.faults
