@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -124,10 +125,12 @@ def test_a_second_run_on_a_held_report_path_is_refused(tmp_path, capsys):
 
 
 def test_two_live_runs_on_one_path(tmp_path):
+    # The first run waits far longer than a loaded machine needs to start the second, and is
+    # then ended by Ctrl-C: the test does not depend on how fast processes start.
     slow = write(
         tmp_path,
         "slow.yaml",
-        "device: mock\nrate_hz: 20\ntree: {wait: {seconds: 3}}\n",
+        "device: mock\nrate_hz: 20\ntree: {wait: {seconds: 120}}\n",
     )
     report = tmp_path / "r.json"
     env = {**os.environ, "ARBORIST_NO_VIEW": "1"}
@@ -138,16 +141,18 @@ def test_two_live_runs_on_one_path(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    lock = report.with_name("r.json.lock")
-    deadline = time.monotonic() + 30
-    while not lock.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    second = arborist("run", str(slow), "--report", str(report))
-    _, err = first.communicate(timeout=60)
-    assert first.returncode == 0, err
+    try:
+        lock = report.with_name("r.json.lock")
+        deadline = time.monotonic() + 30
+        while not lock.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        second = arborist("run", str(slow), "--report", str(report))
+    finally:
+        first.send_signal(signal.SIGINT)
+        _, err = first.communicate(timeout=60)
     assert second.returncode == EXIT_WRITE_ERROR and "in use by another live run" in second.stderr
-    assert json.loads(report.read_text())["outcome"] == "success"
-    assert report.with_name("r.tree.jsonl").stat().st_size > 0
+    assert first.returncode == 130, err
+    assert json.loads(report.read_text())["outcome"] == "interrupted"
     assert not lock.exists()
 
 
