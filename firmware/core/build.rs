@@ -65,6 +65,13 @@ fn ident(name: &str) -> String {
     name.trim_end_matches("[j]").to_ascii_uppercase()
 }
 
+/// `name[k]` as (`name`, Some(k)) (None for a non-number k); other names give None.
+fn joint_name(name: &str) -> Option<(&str, Option<usize>)> {
+    let (stem, rest) = name.split_once('[')?;
+    let index = rest.strip_suffix(']')?;
+    Some((stem, index.parse().ok()))
+}
+
 fn f32_literal(x: f64) -> String {
     let x = x as f32;
     if x == f32::INFINITY {
@@ -261,20 +268,56 @@ fn generate_protocol(path: &Path) -> Result<String, String> {
             .as_mapping()
             .ok_or_else(|| spec.err(section, "expected a mapping"))?;
         writeln!(code, "pub mod {section} {{").unwrap();
+        // Joint-indexed entries `name[k]`, gathered into one `[ty; JOINTS]` array per name.
+        let mut joint_entries: Vec<(String, Vec<Option<String>>)> = Vec::new();
         for (name, entry) in map {
             let name = name
                 .as_str()
                 .ok_or_else(|| spec.err(section, "names must be text"))?;
             let value = spec.uint(entry, &format!("{section}.{name}"), key)?;
             let value = if section == "flags" {
+                if value >= 24 {
+                    return Err(spec.err(
+                        &format!("{section}.{name}"),
+                        "bits above 23 do not survive a float32 slot",
+                    ));
+                }
                 format!("1 << {value}")
             } else {
                 value.to_string()
             };
+            if let Some((stem, index)) = joint_name(name) {
+                let at = format!("{section}.{name}");
+                let index = index
+                    .filter(|&k| k < JOINTS)
+                    .ok_or_else(|| spec.err(&at, &format!("joint index must be 0..{JOINTS}")))?;
+                let slot = match joint_entries.iter_mut().find(|(s, _)| *s == stem) {
+                    Some((_, values)) => values,
+                    None => {
+                        joint_entries.push((stem.to_string(), vec![None; JOINTS]));
+                        &mut joint_entries.last_mut().expect("just pushed").1
+                    }
+                };
+                slot[index] = Some(value);
+                continue;
+            }
             writeln!(
                 code,
                 "pub const {}: {ty} = {value};",
                 name.to_ascii_uppercase()
+            )
+            .unwrap();
+        }
+        for (stem, values) in joint_entries {
+            let values: Option<Vec<String>> = values.into_iter().collect();
+            let values = values.ok_or_else(|| {
+                spec.err(&format!("{section}.{stem}"), "needs one entry per joint")
+            })?;
+            writeln!(
+                code,
+                "pub const {}: [{ty}; {JOINTS}] = [{}];",
+                stem.to_ascii_uppercase(),
+                values.join(", ")
             )
             .unwrap();
         }
