@@ -1,32 +1,36 @@
-//! The hardware the firmware drives, behind traits: the board implements them with its
-//! peripherals, the simulator with its plant model, the tests with fakes.
+//! The hardware the firmware drives, at the level of the chips: 16-bit SPI frames to each
+//! joint's encoder, servo pulse widths, ADC counts, a millisecond clock, a small flash page and
+//! the reset cause. The board implements these with its peripherals, the simulator by emulating
+//! the chips (an encoder that answers one frame late, servos that take pulse widths), the tests
+//! with fakes; the decode and drive code in [`crate::drivers`] runs unchanged on all three.
 
 use crate::params::JOINTS;
 
-/// Absolute joint encoders (AS5050 on the board).
-pub trait Encoders {
-    /// Raw absolute reading of each joint, ticks in `0..ticks_per_rev`.
-    fn read_raw_ticks(&mut self) -> [u32; JOINTS];
+/// An SPI transfer that did not complete (timeout, mode fault, overrun).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BusError;
+
+/// The joint encoders' SPI links: one bus (or one chip select) per joint.
+pub trait EncoderBus {
+    /// Exchange one 16-bit frame with joint `joint`'s encoder (0..JOINTS): chip select low,
+    /// `mosi` clocked out MSB first while the chip's frame is clocked in, chip select high.
+    /// Returns the frame the chip sent, which answers the *previous* frame's command.
+    fn transfer(&mut self, joint: usize, mosi: u16) -> Result<u16, BusError>;
 }
 
-/// Joint motor drivers.
-pub trait Motors {
-    /// Command each joint's motor torque, N·m (already saturated by the firmware).
-    fn set_torques(&mut self, torque_nm: [f32; JOINTS]);
+/// The servo pulse outputs (TIM1 CH1..3 for the joints, the gripper's channel on PB10).
+pub trait ServoOutputs {
+    /// Set each joint servo's pulse width, µs (the firmware sends 1300..=1700; 1500 is stop).
+    fn set_joint_pulses_us(&mut self, pulse_us: [f32; JOINTS]);
+    /// Set the gripper servo's pulse width, µs.
+    fn set_gripper_pulse_us(&mut self, pulse_us: f32);
 }
 
-/// Strain-gauge load cells on the joints, read through the ADC.
-pub trait LoadCells {
-    /// One sample of each joint's load cell, raw ADC counts.
-    fn read_counts(&mut self) -> [f32; JOINTS];
-}
-
-/// The gripper servo.
-pub trait GripperServo {
-    /// Start moving the jaw fully open (`true`) or closed (`false`).
-    fn command(&mut self, open: bool);
-    /// The jaw's present opening, 0 closed .. 1 open.
-    fn opening(&self) -> f32;
+/// The 12-bit ADC the load-cell amplifiers feed.
+pub trait LoadCellAdc {
+    /// One conversion of joint `joint`'s load-cell input, raw counts (0..=4095), or `None` if
+    /// the conversion did not finish.
+    fn convert(&mut self, joint: usize) -> Option<u16>;
 }
 
 /// Monotonic time since reset.
@@ -35,7 +39,28 @@ pub trait Clock {
     fn now_ms(&self) -> u64;
 }
 
-/// Everything the firmware needs; implemented for any type with all five parts.
-pub trait Hardware: Encoders + Motors + LoadCells + GripperServo + Clock {}
+/// Bytes in the persistent page (the calibration record, see [`crate::storage`]).
+pub const STORAGE_BYTES: usize = 32;
 
-impl<T: Encoders + Motors + LoadCells + GripperServo + Clock> Hardware for T {}
+/// A flash write that failed (erase or program error, verify mismatch).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StorageError;
+
+/// A small page of non-volatile memory (a flash sector on the board) that survives resets.
+pub trait Storage {
+    /// The page's present contents (erased flash reads 0xFF).
+    fn read_page(&mut self) -> [u8; STORAGE_BYTES];
+    /// Replace the page's contents. May stall the caller (a sector erase takes up to 0.5 s).
+    fn write_page(&mut self, page: &[u8; STORAGE_BYTES]) -> Result<(), StorageError>;
+}
+
+/// Why the board last reset.
+pub trait ResetCause {
+    /// True when the independent watchdog (IWDG) caused the last reset.
+    fn reset_by_watchdog(&self) -> bool;
+}
+
+/// Everything the firmware needs; implemented for any type with all the parts.
+pub trait Hardware: EncoderBus + ServoOutputs + LoadCellAdc + Clock + Storage + ResetCause {}
+
+impl<T: EncoderBus + ServoOutputs + LoadCellAdc + Clock + Storage + ResetCause> Hardware for T {}
