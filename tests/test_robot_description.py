@@ -201,3 +201,80 @@ def test_a_misspelt_joint_field_is_named_not_ignored(tmp_path):
     text = _default_text().replace("alpha_deg: 90.0}", "alpha_deg: 90.0, alfa: 1}")
     with pytest.raises(RobotDescriptionError, match=r"joints\[0\]\.dh\.alfa: unknown field"):
         load_robot(_write(tmp_path, text))
+
+
+# --------------------------------------------------------- the arm's drive (issue 18, item 3)
+def test_servo_drive_is_derived_at_the_joint():
+    robot = RobotDescription.default()
+    shoulder = robot.joints[1]
+    assert shoulder.gear.ratio == pytest.approx(84 / 36)
+    volts = robot.drive.supply_v / shoulder.servo.rated_v
+    assert shoulder.stall_torque_nm == pytest.approx(2.94 * volts * 84 / 36)
+    assert shoulder.no_load_speed_rad_s == pytest.approx(8.06 * volts * 36 / 84)
+    # The back-EMF damping is what makes the motor a speed source: about 2 N·m·s/rad here.
+    assert shoulder.back_emf_damping_nm_s_rad == pytest.approx(
+        shoulder.stall_torque_nm / shoulder.no_load_speed_rad_s
+    )
+    assert robot.drive.pulse_clamp_us == (1300.0, 1700.0)
+    assert [j.load_cell.offset_counts for j in robot.joints] == [2285.0, 1640.0, 2330.0]
+    assert robot.joints[0].load_cell.scale_nm_per_count == pytest.approx(1 / 178.5, rel=1e-4)
+    assert robot.gripper.feedback == "none" and robot.calibration is None
+    for joint in robot.joints:
+        assert joint.end_stops_rad[0] <= joint.lower_rad < joint.upper_rad <= joint.end_stops_rad[1]
+
+
+def test_every_physical_value_says_where_it_comes_from():
+    """Each joint's physical fields carry a source comment on their line or the line above."""
+    lines = _default_text().splitlines()
+    sources = ("course", "team", "datasheet", "assumed", "CAD", "same servo")
+    physical = ("servo:", "gear:", "rotor_inertia", "friction", "load_cell:", "end_stops_deg",
+                "link_mass_kg", "supply_v", "pulse", "travel_time_s", "max_opening_m")  # fmt: skip
+    for i, line in enumerate(lines):
+        if line.lstrip().startswith(physical):
+            context = " ".join(lines[max(0, i - 3) : i + 1])
+            assert any(s in context for s in sources), f"line {i + 1} has no source: {line}"
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field", "message"),
+    [
+        ("motor_polarity: 1 ", "motor_polarity: 0 ", "joints[0].motor_polarity", "1 or -1"),
+        ("encoder_polarity: 1 ", "encoder_polarity: true ", "joints[0].encoder_polarity",
+         "1 or -1"),
+        ("end_stops_deg: [-20.0, 140.0]", "end_stops_deg: [-10.0, 140.0]",
+         "joints[1].end_stops_deg", "beyond the limits"),
+        ("deadband_us: 8.0", "deadband_us: 250.0", "joints[0].servo.deadband_us",
+         "below full_drive_us"),
+        ("stall_torque_nm: 2.94", "stall_torque_nm: -1", "joints[0].servo.stall_torque_nm", "> 0"),
+        ("full_drive_us: 200.0}", "full_drive_us: 200.0, kv: 3}", "joints[0].servo.kv",
+         "unknown field"),
+        ("gear: {servo_teeth: 36,", "gear: {servo_teeth: 0,", "joints[0].gear.servo_teeth",
+         ">= 1"),
+        ("pulse_clamp_us: [1300.0, 1700.0]", "pulse_clamp_us: [1500.0, 1700.0]",
+         "drive.pulse_clamp_us", "low < stop_pulse_us"),
+        ("  supply_v: 8.4", "  supply_v: 0", "drive.supply_v", "> 0"),
+        ("open_pulse_us: 2000.0", "open_pulse_us: 6000.0", "gripper.open_pulse_us", "shorter"),
+        ("  feedback: none\n", "  feedback: camera\n", "gripper.feedback", "opening_sensor"),
+        ("noise_counts: 2.0}", "noise_counts: 2.0, drift: 1}", "joints[0].load_cell.drift",
+         "unknown field"),
+    ],
+)  # fmt: skip
+def test_bad_drive_values_name_file_line_and_field(tmp_path, old, new, field, message):
+    text = _default_text().replace(old, new, 1)
+    assert text != _default_text()
+    path = _write(tmp_path, text)
+    with pytest.raises(RobotDescriptionError) as error:
+        load_robot(path)
+    line = next(i for i, t in enumerate(text.splitlines(), 1) if new.strip() in t)
+    assert f"{path}:{line}:" in str(error.value)
+    assert f"{field}: " in str(error.value) and message in str(error.value)
+
+
+def test_a_written_calibration_loads_and_a_bad_one_is_named(tmp_path):
+    good = "calibration:\n  home_offset_ticks: [1234, 567.5, 4000]\n  date: 2026-12-15\n"
+    robot = load_robot(_write(tmp_path, _default_text() + good))
+    assert robot.calibration.home_offset_ticks == (1234.0, 567.5, 4000.0)
+    assert robot.calibration.date == "2026-12-15"
+    bad = good.replace("4000", "4096")
+    with pytest.raises(RobotDescriptionError, match=r"calibration.home_offset_ticks\[2\]"):
+        load_robot(_write(tmp_path, _default_text() + bad))

@@ -48,6 +48,51 @@ pub struct Gains {
     pub kd: f64,
 }
 
+/// A continuous-rotation hobby servo as a voltage-driven geared DC motor, at its horn:
+/// stall torque (N·m) and no-load speed (rad/s) at `rated_v`, both scaling with the supply;
+/// no drive within `deadband_us` of stop, the whole supply from `full_drive_us` off stop.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Servo {
+    pub rated_v: f64,
+    pub stall_torque_nm: f64,
+    pub no_load_speed_rad_s: f64,
+    pub deadband_us: f64,
+    pub full_drive_us: f64,
+}
+
+/// The gear pair from servo horn to joint (teeth counts).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gear {
+    pub servo_teeth: u32,
+    pub joint_teeth: u32,
+}
+
+/// The joint servos' pulse contract and supply: servo command u in [-1, 1] maps to
+/// `stop_pulse_us` (0) and the ends of `pulse_clamp_us` (-1, +1), repeated every period.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Drive {
+    pub supply_v: f64,
+    pub pwm_period_ms: f64,
+    pub stop_pulse_us: f64,
+    pub pulse_clamp_us: [f64; 2],
+    /// Outputs closer than this to stop (but not at it) are pushed out to it, µs.
+    pub min_pulse_offset_us: f64,
+}
+
+/// What the board can sense of the gripper's jaw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GripperFeedback {
+    /// The real arm: the reported opening is only the last command.
+    #[default]
+    None,
+    /// A sensor a team added that measures the opening.
+    OpeningSensor,
+}
+
 /// One joint as written in the file.
 #[derive(Debug, Clone, Deserialize)]
 pub struct JointFile {
@@ -64,13 +109,23 @@ pub struct JointFile {
     pub coulomb_friction_nm: f64,
     pub load_cell: LoadCell,
     pub gains: Gains,
+    pub end_stops_deg: [f64; 2],
+    pub motor_polarity: i32,
+    pub encoder_polarity: i32,
+    pub servo: Servo,
+    pub gear: Gear,
 }
 
-/// Gripper jaw range (m) and full travel time (s).
+/// Gripper jaw range (m), full travel time (s), its servo's pulses and what the board senses.
 #[derive(Debug, Clone, Deserialize)]
 pub struct Gripper {
     pub max_opening_m: f64,
     pub travel_time_s: f64,
+    pub open_pulse_us: f64,
+    pub closed_pulse_us: f64,
+    pub pwm_period_ms: f64,
+    #[serde(default)]
+    pub feedback: GripperFeedback,
 }
 
 /// Firmware defaults (the host may change them at run time through the pid_config server).
@@ -96,6 +151,7 @@ struct DescriptionFile {
     home_deg: Vec<f64>,
     gripper: Gripper,
     firmware: FirmwareSettings,
+    drive: Drive,
 }
 
 /// One joint in SI units (rad, m, kg, N·m).
@@ -118,6 +174,26 @@ pub struct Joint {
     pub coulomb_friction_nm: f64,
     pub load_cell: LoadCell,
     pub gains: Gains,
+    /// Hard mechanical stops, rad, at or beyond the limits.
+    pub end_stops_rad: [f64; 2],
+    /// +1 when a pulse above stop turns the joint toward +q, else -1.
+    pub motor_polarity: i32,
+    /// +1 when the raw encoder ticks grow toward +q, else -1.
+    pub encoder_polarity: i32,
+    pub servo: Servo,
+    /// Reduction from servo horn to joint (joint teeth / servo teeth).
+    pub gear_ratio: f64,
+    /// Joint torque at full command against a stalled joint, at the supply voltage, N·m.
+    pub stall_torque_nm: f64,
+    /// Joint speed at full command with no load, at the supply voltage, rad/s.
+    pub no_load_speed_rad_s: f64,
+}
+
+impl Joint {
+    /// The motor's back-EMF damping seen at the joint (stall torque / no-load speed), N·m·s/rad.
+    pub fn back_emf_damping_nm_s_rad(&self) -> f64 {
+        self.stall_torque_nm / self.no_load_speed_rad_s
+    }
 }
 
 /// A validated robot description in SI units.
@@ -130,6 +206,7 @@ pub struct Description {
     pub home_rad: [f64; JOINTS],
     pub gripper: Gripper,
     pub firmware: FirmwareSettings,
+    pub drive: Drive,
 }
 
 fn fail(field: &str, message: String) -> DescriptionError {
@@ -160,7 +237,62 @@ fn non_negative(field: &str, value: f64) -> Result<f64, DescriptionError> {
     }
 }
 
-fn joint(index: usize, file: &JointFile) -> Result<Joint, DescriptionError> {
+fn polarity(field: &str, value: i32) -> Result<i32, DescriptionError> {
+    if value == 1 || value == -1 {
+        Ok(value)
+    } else {
+        Err(fail(field, format!("expected 1 or -1, got {value}")))
+    }
+}
+
+fn servo(at: &dyn Fn(&str) -> String, s: &Servo) -> Result<Servo, DescriptionError> {
+    positive(&at("servo.rated_v"), s.rated_v)?;
+    positive(&at("servo.stall_torque_nm"), s.stall_torque_nm)?;
+    positive(&at("servo.no_load_speed_rad_s"), s.no_load_speed_rad_s)?;
+    non_negative(&at("servo.deadband_us"), s.deadband_us)?;
+    positive(&at("servo.full_drive_us"), s.full_drive_us)?;
+    if s.deadband_us >= s.full_drive_us {
+        return Err(fail(
+            &at("servo.deadband_us"),
+            format!(
+                "must be below full_drive_us ({}), got {}",
+                s.full_drive_us, s.deadband_us
+            ),
+        ));
+    }
+    Ok(*s)
+}
+
+fn drive(d: &Drive) -> Result<Drive, DescriptionError> {
+    positive("drive.supply_v", d.supply_v)?;
+    let period = positive("drive.pwm_period_ms", d.pwm_period_ms)?;
+    let stop = positive("drive.stop_pulse_us", d.stop_pulse_us)?;
+    let [low, high] = d.pulse_clamp_us;
+    finite("drive.pulse_clamp_us[0]", low)?;
+    finite("drive.pulse_clamp_us[1]", high)?;
+    if !(0.0 < low && low < stop && stop < high) {
+        return Err(fail(
+            "drive.pulse_clamp_us",
+            format!("need 0 < low < stop_pulse_us ({stop}) < high, got [{low}, {high}]"),
+        ));
+    }
+    if high >= period * 1000.0 {
+        return Err(fail(
+            "drive.pwm_period_ms",
+            format!("must be longer than the widest pulse ({high} us)"),
+        ));
+    }
+    let minimum = non_negative("drive.min_pulse_offset_us", d.min_pulse_offset_us)?;
+    if minimum >= (stop - low).min(high - stop) {
+        return Err(fail(
+            "drive.min_pulse_offset_us",
+            format!("must be inside the clamp, got {minimum}"),
+        ));
+    }
+    Ok(*d)
+}
+
+fn joint(index: usize, file: &JointFile, supply_v: f64) -> Result<Joint, DescriptionError> {
     let at = |field: &str| format!("joints[{index}].{field}");
     let [lower_deg, upper_deg] = file.limits_deg;
     finite(&at("limits_deg[0]"), lower_deg)?;
@@ -174,6 +306,29 @@ fn joint(index: usize, file: &JointFile) -> Result<Joint, DescriptionError> {
     for (k, value) in file.link_com_m.iter().enumerate() {
         finite(&at(&format!("link_com_m[{k}]")), *value)?;
     }
+    let [low_stop, high_stop] = file.end_stops_deg;
+    finite(&at("end_stops_deg[0]"), low_stop)?;
+    finite(&at("end_stops_deg[1]"), high_stop)?;
+    if low_stop > lower_deg || high_stop < upper_deg {
+        return Err(fail(
+            &at("end_stops_deg"),
+            format!(
+                "the end stops [{low_stop}, {high_stop}] must lie at or beyond the limits \
+                 [{lower_deg}, {upper_deg}]"
+            ),
+        ));
+    }
+    let servo = servo(&at, &file.servo)?;
+    for (name, teeth) in [
+        ("gear.servo_teeth", file.gear.servo_teeth),
+        ("gear.joint_teeth", file.gear.joint_teeth),
+    ] {
+        if teeth == 0 {
+            return Err(fail(&at(name), "must be >= 1, got 0".into()));
+        }
+    }
+    let gear_ratio = f64::from(file.gear.joint_teeth) / f64::from(file.gear.servo_teeth);
+    let volts = supply_v / servo.rated_v;
     Ok(Joint {
         name: file.name.clone(),
         theta_offset_rad: finite(&at("dh.theta_offset_deg"), file.dh.theta_offset_deg)?
@@ -206,6 +361,13 @@ fn joint(index: usize, file: &JointFile) -> Result<Joint, DescriptionError> {
             ki: non_negative(&at("gains.ki"), file.gains.ki)?,
             kd: non_negative(&at("gains.kd"), file.gains.kd)?,
         },
+        end_stops_rad: [low_stop.to_radians(), high_stop.to_radians()],
+        motor_polarity: polarity(&at("motor_polarity"), file.motor_polarity)?,
+        encoder_polarity: polarity(&at("encoder_polarity"), file.encoder_polarity)?,
+        servo,
+        gear_ratio,
+        stall_torque_nm: servo.stall_torque_nm * volts * gear_ratio,
+        no_load_speed_rad_s: servo.no_load_speed_rad_s * volts / gear_ratio,
     })
 }
 
@@ -247,10 +409,11 @@ impl Description {
             ));
         }
         non_negative("gravity_m_s2", file.gravity_m_s2)?;
+        let drive = drive(&file.drive)?;
         let joints = [
-            joint(0, &file.joints[0])?,
-            joint(1, &file.joints[1])?,
-            joint(2, &file.joints[2])?,
+            joint(0, &file.joints[0], drive.supply_v)?,
+            joint(1, &file.joints[1], drive.supply_v)?,
+            joint(2, &file.joints[2], drive.supply_v)?,
         ];
         let mut home_rad = [0.0; JOINTS];
         for (i, (home, j)) in home_rad.iter_mut().zip(&joints).enumerate() {
@@ -265,6 +428,18 @@ impl Description {
         }
         positive("gripper.max_opening_m", file.gripper.max_opening_m)?;
         positive("gripper.travel_time_s", file.gripper.travel_time_s)?;
+        let period_us = positive("gripper.pwm_period_ms", file.gripper.pwm_period_ms)? * 1000.0;
+        for (name, pulse) in [
+            ("gripper.open_pulse_us", file.gripper.open_pulse_us),
+            ("gripper.closed_pulse_us", file.gripper.closed_pulse_us),
+        ] {
+            if positive(name, pulse)? >= period_us {
+                return Err(fail(
+                    name,
+                    format!("must be shorter than the gripper's pwm_period_ms, got {pulse}"),
+                ));
+            }
+        }
         let fw = &file.firmware;
         if fw.control_rate_hz != 1000 {
             return Err(fail(
@@ -295,6 +470,7 @@ impl Description {
             home_rad,
             gripper: file.gripper,
             firmware: file.firmware,
+            drive,
         })
     }
 }
@@ -342,6 +518,62 @@ mod tests {
         assert_eq!(d.encoder_ticks_per_rev, 4096);
         assert!((d.home_rad[1] - 45f64.to_radians()).abs() < 1e-12);
         assert!((d.joints[2].theta_offset_rad + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_servo_model_is_derived_at_the_joint() {
+        let d = Description::from_yaml_str(&shipped(), "rbe3001.yaml").unwrap();
+        let j = &d.joints[1];
+        assert!((j.gear_ratio - 84.0 / 36.0).abs() < 1e-12);
+        // Torque and speed scale with 8.4 V / 7.4 V; the gear multiplies torque, divides speed.
+        let volts = 8.4 / 7.4;
+        assert!((j.stall_torque_nm - 2.94 * volts * 84.0 / 36.0).abs() < 1e-9);
+        assert!((j.no_load_speed_rad_s - 8.06 * volts * 36.0 / 84.0).abs() < 1e-9);
+        assert!(
+            (j.back_emf_damping_nm_s_rad() - j.stall_torque_nm / j.no_load_speed_rad_s).abs()
+                < 1e-12
+        );
+        assert_eq!(d.gripper.feedback, GripperFeedback::None);
+        assert_eq!(d.drive.pulse_clamp_us, [1300.0, 1700.0]);
+    }
+
+    #[test]
+    fn bad_drive_values_name_the_field() {
+        for (old, new, field) in [
+            (
+                "motor_polarity: 1 ",
+                "motor_polarity: 2 ",
+                "joints[0].motor_polarity",
+            ),
+            (
+                "end_stops_deg: [-20.0, 140.0]",
+                "end_stops_deg: [-10.0, 140.0]",
+                "joints[1].end_stops_deg",
+            ),
+            (
+                "deadband_us: 8.0",
+                "deadband_us: 300.0",
+                "joints[0].servo.deadband_us",
+            ),
+            (
+                "pulse_clamp_us: [1300.0, 1700.0]",
+                "pulse_clamp_us: [1600.0, 1700.0]",
+                "drive.pulse_clamp_us",
+            ),
+            (
+                "open_pulse_us: 2000.0",
+                "open_pulse_us: 9000.0",
+                "gripper.open_pulse_us",
+            ),
+        ] {
+            let text = shipped().replacen(old, new, 1);
+            assert_ne!(text, shipped(), "{old}");
+            let err = Description::from_yaml_str(&text, "arm.yaml").unwrap_err();
+            assert!(err.0.contains(field), "{old}: {err}");
+        }
+        let text = shipped().replacen("  feedback: none\n", "  feedback: camera\n", 1);
+        assert_ne!(text, shipped());
+        assert!(Description::from_yaml_str(&text, "arm.yaml").is_err());
     }
 
     #[test]
