@@ -40,13 +40,23 @@ def test_codec_follows_the_spec_file():
 def test_setpoint_request_layout():
     fields = {f"position[{j}]": 100.0 * (j + 1) for j in range(3)}
     fields.update({f"velocity[{j}]": -1.5 * j for j in range(3)})
+    fields["enable"] = 1
     report = CODEC.encode_request("setpoint", fields)
     server_id, *slots = struct.unpack("<I15f", report)
     assert len(report) == 64
     assert server_id == RAW["servers"]["setpoint"]["id"]
     assert slots[0:9:3] == [100.0, 200.0, 300.0]
     assert slots[1:9:3] == [0.0, -1.5, -3.0]
+    assert slots[9] == 1.0
     assert CODEC.decode_request(report).fields == fields
+
+
+def test_a_velocity_feed_forward_beyond_the_spec_bound_is_refused():
+    fields = {f"position[{j}]": 0.0 for j in range(3)}
+    fields.update({f"velocity[{j}]": 0.0 for j in range(3)}, enable=1)
+    bound = CODEC.request_field("setpoint", "velocity[1]").maximum
+    with pytest.raises(FieldError, match=r"velocity\[1\].*above its maximum"):
+        CODEC.encode_request("setpoint", {**fields, "velocity[1]": bound * 1.01})
 
 
 def test_enum_fields_take_names():
@@ -72,6 +82,7 @@ def test_enum_fields_take_names():
 def test_bad_request_fields_are_refused_with_the_field_named(fields, message):
     good = {f"{g}[{j}]": 1.0 for g in ("kp", "ki", "kd") for j in range(3)}
     good.update(gravity_compensation=1, load_cell_samples=16, watchdog_ms=200)
+    good.update(feedforward_ttl_ms=100, payload_kg=0.0, polarity_mask=0)
     good.update(fields)
     with pytest.raises(FieldError, match=message) as info:
         CODEC.encode_request("pid_config", good)
@@ -100,7 +111,7 @@ def test_error_reply_names_server_reason_and_slot():
 
 
 def test_reply_for_another_server_is_malformed():
-    report = CODEC.encode_reply("gripper", {"command": 0, "gripper_opening": 1.0})
+    report = CODEC.encode_reply("gripper", {"command": 0})
     with pytest.raises(MalformedReport, match="expected a 'status' reply"):
         CODEC.decode_reply(report, expect="status")
 
@@ -126,10 +137,13 @@ def test_missing_spec_lists_the_places_tried(monkeypatch, tmp_path):
 finite32 = st.floats(width=32, allow_nan=False, allow_infinity=False)
 
 
-@given(st.lists(finite32, min_size=6, max_size=6))
-def test_setpoint_round_trip(values):
-    names = [f"position[{j}]" for j in range(3)] + [f"velocity[{j}]" for j in range(3)]
-    fields = dict(zip(names, values, strict=True))
+bounded_speed = st.floats(-1303.0, 1303.0, width=32)
+
+
+@given(st.lists(finite32, min_size=3, max_size=3), st.lists(bounded_speed, min_size=3, max_size=3))
+def test_setpoint_round_trip(positions, speeds):
+    fields = {f"position[{j}]": positions[j] for j in range(3)}
+    fields.update({f"velocity[{j}]": speeds[j] for j in range(3)}, enable=1)
     assert CODEC.decode_request(CODEC.encode_request("setpoint", fields)).fields == fields
 
 

@@ -24,8 +24,11 @@ TICKS = 1.0 / ROBOT.rad_per_tick
 class FakeFirmware:
     """Firmware(seed, robot_yaml) look-alike: joints approach the setpoint with a 20 ms lag."""
 
-    def __init__(self, seed=0, robot_yaml=None):
+    serial = "FAKE-0001"
+
+    def __init__(self, seed=0, robot_yaml=None, calibrated=True, **options):
         self.time_ms = 0
+        self.calibrated = calibrated
         self.q_ticks = np.asarray(ROBOT.home_rad) * TICKS
         self.target = self.q_ticks.copy()
         self.home = np.zeros(3)
@@ -41,6 +44,9 @@ class FakeFirmware:
     def set_payload(self, kg):
         self.payload_kg = kg
 
+    def flash(self):
+        return b"calibrated" if self.calibrated else b""
+
     def true_state(self):
         return {
             "q_rad": self.q_ticks / TICKS,
@@ -55,6 +61,7 @@ class FakeFirmware:
             fields[f"position[{j}]"] = self.q_ticks[j]
             fields[f"torque[{j}]"] = 2048.0
         fields["uptime"] = self.time_ms / 1000
+        fields["flags"] = float(self.calibrated << CODEC.spec.flags["calibrated"])
         return CODEC.encode_reply(server, fields)
 
     def reject(self, server, reason, slot):
@@ -83,13 +90,13 @@ class FakeFirmware:
             self.home += shift
             self.q_ticks -= shift
             self.target -= shift
+            self.calibrated = True
+            reply = {f"home_offset[{j}]": self.home[j] for j in range(3)}
             return CODEC.encode_reply(
-                "calibration", {f"home_offset[{j}]": self.home[j] for j in range(3)}
+                "calibration", {**reply, "calibrated": 1, "stored": f["store"]}
             )
         if message.server == "gripper":
-            return CODEC.encode_reply(
-                "gripper", {"command": f["command"], "gripper_opening": 1 - f["command"]}
-            )
+            return CODEC.encode_reply("gripper", {"command": f["command"]})
         return CODEC.encode_reply("pid_config", f)
 
 
@@ -97,7 +104,7 @@ class FakeFirmware:
 def fake(monkeypatch):
     boards = []
 
-    def load(seed=0, robot_yaml=None):
+    def load(seed=0, robot_yaml=None, **options):
         boards.append(FakeFirmware(seed, robot_yaml))
         return boards[-1]
 
@@ -130,7 +137,7 @@ def test_firmware_rejection_surfaces_as_device_rejected(fake):
 
 def test_a_reply_to_another_server_is_refused(fake):
     with connect("sim") as robot:
-        fake[0].corrupt_next = CODEC.encode_reply("gripper", {"command": 0, "gripper_opening": 1})
+        fake[0].corrupt_next = CODEC.encode_reply("gripper", {"command": 0})
         with pytest.raises(MalformedReport, match="expected a 'status' reply, got 'gripper'"):
             robot.status()
 
@@ -138,7 +145,7 @@ def test_a_reply_to_another_server_is_refused(fake):
 def test_config_echo_is_checked(fake):
     with connect("sim") as robot:
         fields = {f.name: 1.0 for f in CODEC.spec.servers["pid_config"].reply}
-        fields.update(watchdog_ms=200, load_cell_samples=16)
+        fields.update(watchdog_ms=200, load_cell_samples=16, feedforward_ttl_ms=100)
         fake[0].corrupt_next = CODEC.encode_reply("pid_config", fields)
         with pytest.raises(MalformedReport, match="does not echo"):
             robot.set_gains(5.0, 1.0, 0.5)

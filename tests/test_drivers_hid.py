@@ -29,7 +29,10 @@ ROBOT = RobotDescription.default()
 class FakeBoard:
     """Answers requests like the firmware: state replies echo the last setpoint as position."""
 
-    def __init__(self):
+    def __init__(self, serial="0123456789AB"):
+        self.serial = serial
+        self.calibrated = True
+        self.home = np.zeros(3)
         self.position_ticks = np.zeros(3)
         self.config: dict[str, float] = {}
         self.writes: list[bytes] = []
@@ -45,6 +48,7 @@ class FakeBoard:
         for j in range(3):
             fields[f"position[{j}]"] = self.position_ticks[j]
             fields[f"torque[{j}]"] = ROBOT.joints[j].load_cell.offset_counts + 100.0
+        fields["flags"] = float(self.calibrated << CODEC.spec.flags["calibrated"])
         return CODEC.encode_reply(server, fields)
 
     def handle(self, report: bytes) -> bytes:
@@ -62,10 +66,19 @@ class FakeBoard:
             self.config = message.fields
             return CODEC.encode_reply("pid_config", message.fields)
         if message.server == "gripper":
-            return CODEC.encode_reply(
-                "gripper", {"command": message.fields["command"], "gripper_opening": 1.0}
-            )
-        return CODEC.encode_reply("calibration", {f"home_offset[{j}]": 0.0 for j in range(3)})
+            return CODEC.encode_reply("gripper", {"command": message.fields["command"]})
+        f = message.fields
+        shift = np.array([f[f"position[{j}]"] for j in range(3)])
+        mode = int(f["mode"])
+        if mode == 0:  # relative: the present pose reads as the given positions
+            self.home, self.position_ticks = self.home + shift, self.position_ticks - shift
+        elif mode == 1:
+            self.home = shift
+        self.calibrated = mode != 2
+        reply = {f"home_offset[{j}]": self.home[j] for j in range(3)}
+        return CODEC.encode_reply(
+            "calibration", {**reply, "calibrated": float(self.calibrated), "stored": f["store"]}
+        )
 
 
 class FakeDevice:
@@ -81,6 +94,9 @@ class FakeDevice:
     def open_path(self, path):
         self.module.opened_path = path
         self._check_open()
+        if path not in self.module.boards:
+            raise OSError("open failed")
+        self.board = self.module.boards[path]
 
     def _check_open(self):
         if not self.module.present or self.module.denied:
@@ -119,10 +135,14 @@ class FakeDevice:
 
 
 class FakeHid:
-    """Stands in for the hidapi module: enumerate() and device()."""
+    """Stands in for the hidapi module: enumerate() and device(); `serials` plugs in one board
+    per serial number (at paths fake-hidraw0, 1, ...)."""
 
-    def __init__(self, present=True, denied=False):
-        self.board = FakeBoard()
+    def __init__(self, present=True, denied=False, serials=("0001",)):
+        self.boards = {
+            f"fake-hidraw{i}".encode(): FakeBoard(serial) for i, serial in enumerate(serials)
+        }
+        self.board = next(iter(self.boards.values()))
         self.present = present
         self.denied = denied
         self.opened_path = None
@@ -132,12 +152,13 @@ class FakeHid:
             return []
         return [
             {
-                "path": b"fake-hidraw0",
+                "path": path,
                 "vendor_id": VID,
                 "product_id": PID,
-                "serial_number": "0001",
+                "serial_number": board.serial,
                 "product_string": "arborist arm",
             }
+            for path, board in self.boards.items()
         ]
 
     def device(self):
@@ -166,7 +187,7 @@ def test_opens_nonblocking_so_draining_never_blocks():
 def test_stale_reports_are_drained_before_an_exchange():
     fake = FakeHid()
     link = transport(fake)
-    stale = CODEC.encode_reply("gripper", {"command": 1, "gripper_opening": 0.0})
+    stale = CODEC.encode_reply("gripper", {"command": 1})
     fake.board.pending.extend([stale, fake.board.state_reply("status")])
     reply = link.exchange(CODEC.encode_request("status"))
     assert CODEC.decode_reply(reply, expect="status")

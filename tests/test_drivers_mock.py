@@ -13,6 +13,7 @@ from arborist.drivers import (
     DeviceTimeout,
     FieldError,
     JointLimitError,
+    NotCalibrated,
     connect,
 )
 from arborist.kinematics import Arm
@@ -83,13 +84,30 @@ def test_gain_ranges_come_from_the_spec():
         assert list(robot.commands) == [] and robot.kd[0] == ROBOT.joints[0].gains.kd
 
 
-def test_gripper_travels_in_robot_time():
+def test_gripper_travels_in_robot_time_and_reports_only_its_command():
     with connect("mock") as robot:
         robot.close_gripper()
         robot.sleep(ROBOT.gripper.travel_time_s / 2)
-        assert robot.status().gripper_opening == pytest.approx(0.5, abs=0.02)
+        assert robot.plant.true_state()["gripper_opening"] == pytest.approx(0.5, abs=0.02)
+        # Like the board (no jaw sensor), the reading is the command, not the jaw.
+        assert robot.status().gripper_opening == robot.status().gripper_command == 0.0
         robot.sleep(ROBOT.gripper.travel_time_s)
-        assert robot.status().gripper_opening == 0.0
+        assert robot.plant.true_state()["gripper_opening"] == 0.0
+
+
+def test_an_uncalibrated_mock_refuses_motion_until_calibrated():
+    with connect("mock", calibrated=False) as robot:
+        assert not robot.status().calibrated and not robot.status().enabled
+        with pytest.raises(NotCalibrated, match="arborist calibrate arm"):
+            robot.move_joints(ROBOT.home_rad)
+        assert robot.stop()  # holding an uncalibrated arm means drives at stop
+        robot.calibrate()
+        status = robot.status()
+        assert status.calibrated and status.enabled
+        np.testing.assert_allclose(status.q, 0.0, atol=1e-9)
+        robot.move_joints([0.1, 0.2, 0.3])
+        robot.sleep(1.0)
+        np.testing.assert_allclose(robot.status().q, [0.1, 0.2, 0.3], atol=1e-6)
 
 
 def test_torque_is_gravity_plus_payload():
@@ -200,6 +218,6 @@ def test_status_flags_by_name():
     with connect("mock") as robot:
         status = robot.status()
         assert status.flag("gravity_compensation") and not status.flag("watchdog_hold")
-        assert status.flag_names == ("gravity_compensation",)
-        with pytest.raises(KeyError, match="torque_saturated"):
+        assert status.flag_names == ("gravity_compensation", "calibrated")
+        with pytest.raises(KeyError, match="drive_saturated"):
             status.flag("sleepy")

@@ -23,9 +23,11 @@ from arborist.drivers.errors import (
     DeviceNotFound,
     DeviceRejected,
     DeviceTimeout,
+    FeedForwardError,
     FieldError,
     JointLimitError,
     MalformedReport,
+    NotCalibrated,
     PermissionDenied,
     ProtocolSpecError,
 )
@@ -45,10 +47,12 @@ __all__ = [
     "DeviceNotFound",
     "DeviceRejected",
     "DeviceTimeout",
+    "FeedForwardError",
     "FieldError",
     "JointLimitError",
     "MalformedReport",
     "Message",
+    "NotCalibrated",
     "PermissionDenied",
     "Plant",
     "ProtocolSpecError",
@@ -62,10 +66,19 @@ __all__ = [
 ]
 
 _OPTIONS = {
-    "sim": {"poll_ms", "rate_hz", "timeout_s", "configure_on_connect"},
-    "mock": {"motion", "noise", "poll_ms"},
+    "sim": {
+        "poll_ms",
+        "rate_hz",
+        "timeout_s",
+        "configure_on_connect",
+        "arm_seed",
+        "sim_options",
+        "persist",
+    },
+    "mock": {"motion", "noise", "poll_ms", "calibrated"},
     "hid": {
         "path",
+        "serial",
         "vid",
         "pid",
         "timeout_ms",
@@ -108,9 +121,14 @@ def connect(
     path or a TelemetryRecorder that receives every state exchange.
 
     Options. sim: poll_ms (lockstep status poll period, default 5), rate_hz and timeout_s
-    (realtime). mock: motion ("kinematic" or "instant"), noise (bool), poll_ms. hid: path (from
-    `arborist device list`), vid/pid (default from the spec), timeout_ms (per reply, default
-    100), rate_hz (status polling, default 500), timeout_s, hid_module (a stand-in for `hid`).
+    (realtime), arm_seed (which simulated arm: its magnet offsets and serial number, default 0),
+    sim_options (the simulator's fault and wiring options, e.g. {"reversed_motor": [1]}),
+    persist (keep the simulated flash in the state file, default True; see
+    arborist.drivers.state). mock: motion ("kinematic" or "instant"), noise (bool), poll_ms,
+    calibrated (default True). hid: serial (pick the board with this USB serial number), path
+    (from `arborist device list`), vid/pid (default from the spec), timeout_ms (per reply,
+    default 100), rate_hz (status polling, default 500), timeout_s, hid_module (a stand-in for
+    `hid`).
     """
     if kind not in KINDS:
         raise ValueError(f"unknown device kind {kind!r}; expected one of {', '.join(KINDS)}")
@@ -155,17 +173,24 @@ def _connect_sim(
         load_firmware,
     )
 
-    firmware = load_firmware(seed, description.source if custom_robot else None)
+    persist = bool(options.get("persist", True))
+    firmware = load_firmware(
+        seed,
+        description.source if custom_robot else None,
+        arm_seed=int(options.get("arm_seed", 0)),
+        persist=persist,
+        options=options.get("sim_options"),
+    )
     configure = options.pop("configure_on_connect", True)
     if realtime:
-        transport = WallClockSimTransport(firmware)
+        transport = WallClockSimTransport(firmware, persist=persist)
         rate_hz = options.get("rate_hz", 500.0)
         timeout_s = options.get("timeout_s", 0.5)
 
         def make_link(poll, on_state):
             return ThreadedLink(transport, poll, on_state, rate_hz=rate_hz, timeout_s=timeout_s)
     else:
-        transport = SimTransport(firmware)
+        transport = SimTransport(firmware, persist=persist)
         poll_ms = options.get("poll_ms", 5)
 
         def make_link(poll, on_state):
@@ -178,6 +203,7 @@ def _connect_sim(
         plant=SimPlant(firmware),
         telemetry=recorder,
         configure_on_connect=configure,
+        serial=transport.serial,
     )
 
 
@@ -185,14 +211,19 @@ def _connect_hid(
     description: RobotDescription, recorder: TelemetryRecorder | None, options: dict[str, Any]
 ) -> Robot:
     from arborist.drivers.device import DeviceRobot
-    from arborist.drivers.hid_transport import HidTransport
+    from arborist.drivers.hid_transport import HidTransport, choose_device
     from arborist.drivers.link import ThreadedLink
 
     spec = CODEC.spec
+    vid, pid = options.get("vid", spec.vid), options.get("pid", spec.pid)
+    path, serial = choose_device(
+        vid, pid, path=options.get("path"), serial=options.get("serial"),
+        hid_module=options.get("hid_module"),
+    )  # fmt: skip
     transport = HidTransport(
-        options.get("vid", spec.vid),
-        options.get("pid", spec.pid),
-        path=options.get("path"),
+        vid,
+        pid,
+        path=path,
         timeout_ms=options.get("timeout_ms", 100),
         report_bytes=spec.report_bytes,
         error_id=CODEC.error_id,
@@ -212,6 +243,7 @@ def _connect_hid(
             plant=None,
             telemetry=recorder,
             configure_on_connect=options.get("configure_on_connect", True),
+            serial=serial,
         )
     except BaseException:
         transport.close()

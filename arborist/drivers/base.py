@@ -2,7 +2,9 @@
 
 Host-side checks live here so every level refuses the same bad input the same way, before
 anything is sent: joint limits from the robot description (JointLimitError naming the joint, the
-value and the limit), and gain and option ranges from the protocol spec (FieldError).
+value and the limit), the velocity feed-forward bound (FeedForwardError), gain and option ranges
+from the protocol spec (FieldError), and motion on an arm that is not calibrated (NotCalibrated:
+the board would refuse to enable its drives).
 """
 
 from __future__ import annotations
@@ -15,7 +17,13 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 from arborist.drivers.codec import CODEC, Codec
-from arborist.drivers.errors import DeviceDisconnected, DeviceError, JointLimitError
+from arborist.drivers.errors import (
+    DeviceDisconnected,
+    DeviceError,
+    FeedForwardError,
+    JointLimitError,
+    NotCalibrated,
+)
 from arborist.drivers.spec import JOINTS
 from arborist.drivers.status import Status
 from arborist.drivers.telemetry import TelemetryRecorder
@@ -49,12 +57,40 @@ def joint_vector(value: Any, name: str) -> np.ndarray:
     return array
 
 
+FEEDFORWARD_TTL_MS = 100
+"""How long a setpoint's velocity feed-forward acts (ms): one planner step at 100 Hz with margin;
+a host that stops streaming leaves no feed-forward behind after this."""
+
 _ZEROS = np.zeros(JOINTS)
 _ZEROS.setflags(write=False)
 
 
 def _floats(values: np.ndarray) -> tuple[float, ...]:
     return tuple(np.asarray(values, dtype=float).tolist())
+
+
+def polarity_mask(description: RobotDescription) -> int:
+    """The pid_config polarity_mask of a description: bit j a reversed motor, bit 3+j a reversed
+    encoder (motor_polarity / encoder_polarity -1 on joint j)."""
+    mask = 0
+    for j, joint in enumerate(description.joints):
+        if joint.motor_polarity < 0:
+            mask |= 1 << j
+        if joint.encoder_polarity < 0:
+            mask |= 1 << (JOINTS + j)
+    return mask
+
+
+def feedforward_limit_rad_s(description: RobotDescription, codec: Codec) -> np.ndarray:
+    """Per joint, the largest velocity feed-forward the host sends (rad/s): the joint's
+    max_velocity_rad_s, within the spec's bound on the setpoint's velocity slots."""
+    limits = []
+    for j, joint in enumerate(description.joints):
+        field = codec.request_field("setpoint", f"velocity[{j}]")
+        ends = [abs(v) for v in (field.minimum, field.maximum) if v is not None]
+        bound = min(ends, default=math.inf) * description.rad_per_tick
+        limits.append(min(joint.max_velocity_rad_s, bound))
+    return np.array(limits)
 
 
 class Robot(ABC):
@@ -89,11 +125,15 @@ class Robot(ABC):
         self.kp = np.array([j.gains.kp for j in description.joints])
         self.ki = np.array([j.gains.ki for j in description.joints])
         self.kd = np.array([j.gains.kd for j in description.joints])
+        self._qd_limit = feedforward_limit_rad_s(description, codec)
         fw = description.firmware
-        self.settings: dict[str, int] = {
+        self.settings: dict[str, float] = {
             "gravity_compensation": int(fw.gravity_compensation),
             "load_cell_samples": fw.load_cell_samples,
             "watchdog_ms": fw.watchdog_ms,
+            "feedforward_ttl_ms": FEEDFORWARD_TTL_MS,
+            "payload_kg": 0.0,
+            "polarity_mask": polarity_mask(description),
         }
         self._closed = False
 
@@ -102,16 +142,23 @@ class Robot(ABC):
     def status(self) -> Status:
         """The latest joint state (q rad, qd rad/s, torque N·m, gripper, flags)."""
 
-    def move_joints(self, q: Any, qd: Any = None) -> None:
-        """Set the joint setpoints (rad; optional velocity feed-forward qd, rad/s); returns at once.
+    @property
+    def serial(self) -> str:
+        """The board's USB serial number (the simulated board's, on sim; 'MOCK' on mock)."""
+        return self._serial()
 
-        Raises JointLimitError, sending nothing, if any joint lies outside its limits.
+    def move_joints(self, q: Any, qd: Any = None) -> None:
+        """Set the joint setpoints (rad; optional velocity feed-forward qd, rad/s) with the
+        drives enabled; returns at once.
+
+        Raises, sending nothing: JointLimitError if a joint lies outside its limits,
+        FeedForwardError if a feed-forward is beyond the joint's speed bound, NotCalibrated if the
+        latest status says the arm is not calibrated (the board would refuse to enable it).
         """
         target = self.check_joints(q)
-        velocity = _ZEROS if qd is None else joint_vector(qd, "qd")
-        if qd is not None and not np.isfinite(velocity).all():
-            raise ValueError(f"qd: velocity feed-forward must be finite, got {velocity}")
+        velocity = _ZEROS if qd is None else self.check_feedforward(qd)
         self._ensure_open()
+        self._check_calibrated()
         self._log("move_joints", q=_floats(target), qd=_floats(velocity))
         previous, self.setpoint_rad = self.setpoint_rad, target
         try:
@@ -121,7 +168,8 @@ class Robot(ABC):
             raise
 
     def set_gains(self, kp: Any, ki: Any, kd: Any) -> None:
-        """Set the PID gains of every joint (numbers or 3 each; N·m/rad, N·m/(rad·s), N·m·s/rad)."""
+        """Set the PID gains of every joint (numbers or 3 each), acting on joint angle and giving
+        a servo command in [-1, 1]: kp 1/rad, ki 1/(rad·s), kd s/rad."""
         gains = (joint_vector(kp, "kp"), joint_vector(ki, "ki"), joint_vector(kd, "kd"))
         fields = self._pid_fields(*gains, self.settings)
         self._ensure_open()
@@ -152,15 +200,57 @@ class Robot(ABC):
         self._send_config(fields)
         self.settings = {k: int(v) for k, v in settings.items()}
 
-    def calibrate(self, reads_rad: Any = None) -> np.ndarray:
+    def set_payload(self, mass_kg: float) -> None:
+        """Tell the firmware the mass held at the tool (kg, 0..1.5), so its gravity feed-forward
+        holds it; FieldError outside the spec's range, sending nothing."""
+        settings = dict(self.settings)
+        settings["payload_kg"] = float(mass_kg)
+        fields = self._pid_fields(self.kp, self.ki, self.kd, settings)
+        self._ensure_open()
+        self._log("set_payload", mass_kg=float(mass_kg))
+        self._send_config(fields)
+        self.settings = settings
+
+    def calibrate(self, reads_rad: Any = None, *, store: bool = False) -> np.ndarray:
         """Re-home the encoders so the present pose reads `reads_rad` (default zero, as the seed's
-        calibration server does); then hold that pose. Returns the new home offsets, ticks."""
+        calibration server does; the calibration pose is DH zero); `store` also writes the home
+        offsets to the board's flash. Then holds that pose. Returns the new home offsets, ticks.
+        """
         target = np.zeros(JOINTS) if reads_rad is None else self.check_joints(reads_rad)
         self._ensure_open()
-        self._log("calibrate", reads_rad=_floats(target))
-        offsets = self._calibrate(target)
+        self._log("calibrate", reads_rad=_floats(target), store=bool(store))
+        offsets = self._calibrate(target, bool(store))
         self.setpoint_rad = target
         return offsets
+
+    def restore_calibration(self, home_offset_ticks: Any, *, store: bool = False) -> np.ndarray:
+        """Set the home offsets directly (raw encoder ticks at which each joint reads zero, as
+        `calibrate` returned them), e.g. from a robot description; the drives stay at stop until
+        the next move. Returns the offsets now in force."""
+        offsets = joint_vector(home_offset_ticks, "home_offset_ticks")
+        self._ensure_open()
+        self._log("restore_calibration", home_offset_ticks=_floats(offsets), store=bool(store))
+        return self._calibration_request("absolute", offsets, bool(store))
+
+    def clear_calibration(self, *, store: bool = False) -> None:
+        """Forget the home offsets (the arm reads uncalibrated, drives at stop); `store` also
+        erases them from flash."""
+        self._ensure_open()
+        self._log("clear_calibration", store=bool(store))
+        self._calibration_request("clear", np.zeros(JOINTS), bool(store))
+        self.setpoint_rad = None
+
+    def disable(self) -> None:
+        """Put every drive at stop (servo outputs 1.5 ms) until the next move; never raises a
+        DeviceError (like stop, for error paths)."""
+        if self._closed:
+            return
+        try:
+            q = np.clip(self.status().q, self._lower, self._upper)
+            self._log("disable", q=_floats(q))
+            self._hold(q, enable=False)
+        except DeviceError as error:
+            self.last_error = error
 
     def open_gripper(self) -> None:
         """Start opening the gripper; returns at once (status().gripper_opening shows progress)."""
@@ -192,9 +282,11 @@ class Robot(ABC):
             return False
         for _ in range(2):  # a second try outlives one transient fault (a single timeout)
             try:
-                q = np.clip(self.status().q, self._lower, self._upper)
+                status = self.status()
+                q = np.clip(status.q, self._lower, self._upper)
                 self._log("stop", q=_floats(q))
-                self._hold(q)
+                # An uncalibrated arm cannot be enabled: its drives are put (and kept) at stop.
+                self._hold(q, enable=status.calibrated)
                 self.setpoint_rad = q
                 return True
             except DeviceError as error:
@@ -236,6 +328,26 @@ class Robot(ABC):
                 raise JointLimitError(joint.name, i, value, joint.lower_rad, joint.upper_rad)
         return target
 
+    def check_feedforward(self, qd: Any) -> np.ndarray:
+        """qd as an array of 3 rad/s within each joint's feed-forward bound, or FeedForwardError
+        naming the joint, the value and the bound (nothing is sent)."""
+        velocity = joint_vector(qd, "qd")
+        inside = np.abs(velocity) <= self._qd_limit
+        if inside.all():
+            return velocity
+        j = int(np.flatnonzero(~inside)[0])
+        raise FeedForwardError(
+            self.description.joints[j].name, j, float(velocity[j]), float(self._qd_limit[j])
+        )
+
+    def _check_calibrated(self) -> None:
+        status = self._latest_status()
+        if status is not None and not status.calibrated:
+            raise NotCalibrated(
+                f"{self!r}: the arm is not calibrated, so the board keeps its drives at stop; "
+                "run `arborist calibrate arm` (or the mission node `calibrate`) first"
+            )
+
     def _pid_fields(self, kp, ki, kd, settings: dict[str, Any]) -> dict[str, float]:
         fields: dict[str, float] = {}
         for j in range(JOINTS):
@@ -259,13 +371,24 @@ class Robot(ABC):
     def _send_setpoint(self, q: np.ndarray, qd: np.ndarray) -> None: ...
 
     @abstractmethod
-    def _hold(self, q: np.ndarray) -> None: ...
+    def _hold(self, q: np.ndarray, enable: bool = True) -> None: ...
 
     @abstractmethod
     def _send_config(self, fields: dict[str, float]) -> None: ...
 
     @abstractmethod
-    def _calibrate(self, reads_rad: np.ndarray) -> np.ndarray: ...
+    def _calibrate(self, reads_rad: np.ndarray, store: bool) -> np.ndarray: ...
+
+    @abstractmethod
+    def _calibration_request(self, mode: str, positions: np.ndarray, store: bool) -> np.ndarray:
+        """One calibration request (mode relative/absolute/clear); the home offsets, ticks."""
+
+    @abstractmethod
+    def _latest_status(self) -> Status | None:
+        """The newest status without a new exchange (None before the first)."""
+
+    @abstractmethod
+    def _serial(self) -> str: ...
 
     @abstractmethod
     def _gripper(self, command: str) -> None: ...

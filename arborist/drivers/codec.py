@@ -194,6 +194,10 @@ class Codec:
         """The numeric ID of a server named in the spec."""
         return self.spec.server(name).id
 
+    def request_field(self, server: str, field: str) -> FieldSpec:
+        """The spec of one request field (its slot, unit and min/max)."""
+        return self._layout(self._requests, server, "request").fields[field]
+
     def slot_of(self, server: str, field: str, direction: str = "reply") -> int:
         """The payload slot of a field (fast paths index the raw slots with it)."""
         table = self._replies if direction == "reply" else self._requests

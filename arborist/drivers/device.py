@@ -21,14 +21,17 @@ from arborist.drivers.telemetry import TelemetryRecorder
 from arborist.robot import RobotDescription
 
 STATE_SERVERS = ("status", "setpoint")
+FLASH_WRITE_S = 0.6
+"""The longest a calibration with store = 1 stalls the board (the spec says up to 0.5 s), s."""
 
 
 class DeviceRobot(Robot):
     """A Robot whose commands are protocol exchanges over a link (see arborist.drivers.link).
 
     Built by `connect`; `make_link(poll_report, on_state)` creates the link once the robot can
-    receive state. On connect it sends the description's gains and firmware options, so the
-    device's configuration is known, and waits for the first status.
+    receive state. On connect it waits for the first status and sends the description's gains,
+    firmware options and joint polarity, so the device's configuration is known. `serial` is the
+    board's USB serial number.
     """
 
     def __init__(
@@ -42,6 +45,7 @@ class DeviceRobot(Robot):
         codec: Codec = CODEC,
         configure_on_connect: bool = True,
         max_commands: int | None = 10_000,
+        serial: str = "",
     ):
         super().__init__(description, plant, telemetry, codec, max_commands)
         self.kind = kind
@@ -53,7 +57,8 @@ class DeviceRobot(Robot):
         names = [f"position[{j}]" for j in range(JOINTS)] + [
             f"velocity[{j}]" for j in range(JOINTS)
         ]
-        self._pack_setpoint = codec.packer("setpoint", names)
+        self._pack_setpoint = codec.packer("setpoint", [*names, "enable"])
+        self._serial_number = serial
         self.link = make_link(self._poll, self._on_state)
         try:
             if hasattr(self.link, "wait_first_state"):
@@ -82,6 +87,13 @@ class DeviceRobot(Robot):
         if self.telemetry is not None:
             self.telemetry.record(self.setpoint_rad, status)
 
+    def _latest_status(self) -> Status | None:
+        with self._latest_lock:
+            return self._latest
+
+    def _serial(self) -> str:
+        return self._serial_number
+
     def status(self) -> Status:
         """The latest state: polled now on the lockstep simulator, the poller's newest sample on a
         threaded link (never blocks on the device)."""
@@ -105,18 +117,22 @@ class DeviceRobot(Robot):
         self.link.sleep(seconds)
 
     # ------------------------------------------------------------------ commands
-    def _setpoint_report(self, q: np.ndarray, qd: np.ndarray) -> bytes:
-        # q and qd were checked (finite, inside the limits) by Robot.move_joints / stop.
-        return self._pack_setpoint(np.concatenate((q, qd)) / self.units.rad_per_tick)
+    def _setpoint_report(self, q: np.ndarray, qd: np.ndarray, enable: bool = True) -> bytes:
+        # q and qd were checked (finite, inside the limits and bounds) by Robot.move_joints/stop.
+        ticks = np.concatenate((q, qd)) / self.units.rad_per_tick
+        return self._pack_setpoint(np.append(ticks, 1.0 if enable else 0.0))
 
     def _send_setpoint(self, q: np.ndarray, qd: np.ndarray) -> None:
         self.link.send_setpoint(self._setpoint_report(q, qd))
 
-    def _hold(self, q: np.ndarray) -> None:
-        self.link.request(self._setpoint_report(q, np.zeros(JOINTS)), state=True)
+    def _hold(self, q: np.ndarray, enable: bool = True) -> None:
+        self.link.request(self._setpoint_report(q, np.zeros(JOINTS), enable), state=True)
 
     def _exchange(self, server: str, fields: dict[str, Any] | None = None) -> dict[str, float]:
-        reply = self.link.request(self.codec.encode_request(server, fields))
+        slow = server == "calibration" and bool(fields and fields.get("store"))
+        # Writing flash stalls the board for up to FLASH_WRITE_S: wait that much longer.
+        timeout = {"extra_s": FLASH_WRITE_S} if slow else {}
+        reply = self.link.request(self.codec.encode_request(server, fields), **timeout)
         return self.codec.decode_reply(reply, expect=server).fields
 
     def _send_config(self, fields: dict[str, float]) -> None:
@@ -128,14 +144,21 @@ class DeviceRobot(Robot):
                     f"pid_config reply does not echo {name}: sent {sent}, device has {got}"
                 )
 
-    def _calibrate(self, reads_rad: np.ndarray) -> np.ndarray:
+    def _calibrate(self, reads_rad: np.ndarray, store: bool) -> np.ndarray:
         here = self.units.rad_to_ticks(self.status().q)
         shift = here - self.units.rad_to_ticks(reads_rad)
-        fields = {f"position[{j}]": float(shift[j]) for j in range(JOINTS)}
-        echo = self._exchange("calibration", fields)
-        offsets = np.array([echo[f"home_offset[{j}]"] for j in range(JOINTS)])
+        offsets = self._calibration_request("relative", shift, store)
         self._hold(reads_rad)
         return offsets
+
+    def _calibration_request(self, mode: str, positions: np.ndarray, store: bool) -> np.ndarray:
+        fields: dict[str, Any] = {f"position[{j}]": float(positions[j]) for j in range(JOINTS)}
+        fields.update(mode=mode, store=int(store))
+        reply = self._exchange("calibration", fields)
+        if store and not reply["stored"]:
+            raise MalformedReport("the board did not confirm writing the calibration to flash")
+        self.link.request(self._poll, state=True)  # the status now shows the calibrated flag
+        return np.array([reply[f"home_offset[{j}]"] for j in range(JOINTS)])
 
     def _gripper(self, command: str) -> None:
         self._exchange("gripper", {"command": command})

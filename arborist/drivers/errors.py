@@ -97,3 +97,25 @@ class JointLimitError(ValueError):
         self.value_rad = value_rad
         self.lower_rad = lower_rad
         self.upper_rad = upper_rad
+
+
+class NotCalibrated(DeviceError):  # noqa: N818 (matches the protocol's reason not_calibrated)
+    """The arm is not calibrated (no valid home offsets), so the board refuses to enable its drives;
+    `arborist calibrate arm` or the mission node `calibrate` homes it."""
+
+
+class FeedForwardError(ValueError):
+    """A velocity feed-forward beyond the joint's bound (its max_velocity_rad_s, within the spec's).
+
+    Attributes: joint (name), index, value_rad_s, limit_rad_s.
+    """
+
+    def __init__(self, joint: str, index: int, value_rad_s: float, limit_rad_s: float):
+        super().__init__(
+            f"joint {index} '{joint}': velocity feed-forward {value_rad_s:.4f} rad/s is beyond "
+            f"its bound ±{limit_rad_s:.4f} rad/s; nothing was sent"
+        )
+        self.joint = joint
+        self.index = index
+        self.value_rad_s = value_rad_s
+        self.limit_rad_s = limit_rad_s

@@ -51,6 +51,47 @@ def list_devices(vid: int, pid: int, hid_module: ModuleType | None = None) -> li
     return list(_hid_module(hid_module).enumerate(vid, pid))
 
 
+def _text(value: Any) -> str:
+    return value.decode(errors="replace") if isinstance(value, bytes) else str(value or "")
+
+
+def choose_device(
+    vid: int,
+    pid: int,
+    *,
+    path: bytes | str | None = None,
+    serial: str | None = None,
+    hid_module: ModuleType | None = None,
+) -> tuple[bytes | str | None, str]:
+    """(path to open, USB serial number) of the board to use: the one with `serial` if given
+    (DeviceNotFound listing the serials present otherwise), the one at `path`, else the first.
+
+    With no board present the path is None, so opening reports "not found" as usual.
+    """
+    try:
+        present = list_devices(vid, pid, hid_module)
+    except OSError:
+        present = []
+    if serial is not None:
+        for info in present:
+            if _text(info.get("serial_number")) == serial:
+                return info.get("path"), serial
+        seen = ", ".join(_text(i.get("serial_number")) or "(none)" for i in present) or "none"
+        raise DeviceNotFound(
+            f"no HID device {vid:04x}:{pid:04x} with serial number {serial!r} "
+            f"(serial numbers present: {seen}; `arborist device list` shows them)"
+        )
+    if path is not None:
+        wanted = path.encode() if isinstance(path, str) else path
+        for info in present:
+            if info.get("path") == wanted:
+                return path, _text(info.get("serial_number"))
+        return path, ""
+    if present:
+        return None, _text(present[0].get("serial_number"))
+    return None, ""
+
+
 class HidTransport:
     """An open HID device exchanging fixed-size reports.
 
@@ -133,12 +174,18 @@ class HidTransport:
             f"and flashed with the arborist firmware? `arborist device list` shows what is seen)"
         )
 
-    def exchange(self, report: bytes) -> bytes:
-        """Send one report and return the device's reply to it.
+    def exchange_slow(self, report: bytes, extra_s: float) -> bytes:
+        """`exchange` for a request the board takes up to `extra_s` longer to answer."""
+        return self.exchange(report, timeout_ms=self.timeout_ms + int(extra_s * 1000.0))
+
+    def exchange(self, report: bytes, timeout_ms: int | None = None) -> bytes:
+        """Send one report and return the device's reply to it (within `timeout_ms`, default
+        the transport's).
 
         Replies carrying another server ID than the request (stale ones that slipped past the
         drain) are discarded; the device's error replies (ID 99) are returned for the codec.
         """
+        timeout_ms = self.timeout_ms if timeout_ms is None else timeout_ms
         device = self._device
         if device is None:
             raise DeviceDisconnected(f"{self._describe()} is closed")
@@ -152,13 +199,13 @@ class HidTransport:
         if written is not None and written < 0:
             raise DeviceDisconnected(f"{self._describe()}: write failed (-1); unplugged?")
         want = report[:4]
-        deadline = time.monotonic() + self.timeout_ms / 1000.0
+        deadline = time.monotonic() + timeout_ms / 1000.0
         while True:
             remaining_ms = int((deadline - time.monotonic()) * 1000.0)
             if remaining_ms <= 0:
                 raise DeviceTimeout(
                     f"{self._describe()}: no reply to server "
-                    f"{struct.unpack('<I', bytes(want))[0]} within {self.timeout_ms} ms"
+                    f"{struct.unpack('<I', bytes(want))[0]} within {timeout_ms} ms"
                 )
             reply = self._read(device, max(1, remaining_ms))
             if not reply:

@@ -48,8 +48,9 @@ class LockstepLink:
         """Simulated time, s."""
         return self.transport.time_s
 
-    def request(self, report: bytes, *, state: bool = False) -> bytes:
-        """One exchange now; `state` passes the reply to the state callback as well."""
+    def request(self, report: bytes, *, state: bool = False, extra_s: float = 0.0) -> bytes:
+        """One exchange now; `state` passes the reply to the state callback as well (`extra_s`,
+        the extra time a slow request may take, does not apply to simulated time)."""
         reply = self.transport.exchange(report)
         self.exchanges += 1
         if state:
@@ -88,11 +89,12 @@ class LockstepLink:
 
 
 class _Pending:
-    __slots__ = ("done", "error", "reply", "report", "state")
+    __slots__ = ("done", "error", "extra_s", "reply", "report", "state")
 
-    def __init__(self, report: bytes, state: bool):
+    def __init__(self, report: bytes, state: bool, extra_s: float = 0.0):
         self.report = report
         self.state = state
+        self.extra_s = extra_s
         self.done = threading.Event()
         self.reply: bytes | None = None
         self.error: BaseException | None = None
@@ -151,12 +153,13 @@ class ThreadedLink:
                 raise DeviceTimeout(f"no status from the device within {self.timeout_s} s")
         self.raise_pending()
 
-    def request(self, report: bytes, *, state: bool = False) -> bytes:
-        """Have the thread exchange `report` next and wait for its reply (DeviceTimeout if none)."""
+    def request(self, report: bytes, *, state: bool = False, extra_s: float = 0.0) -> bytes:
+        """Have the thread exchange `report` next and wait for its reply (DeviceTimeout if none);
+        `extra_s` is how much longer than the timeout a slow request (a flash write) may take."""
         self.raise_pending()
-        pending = _Pending(report, state)
+        pending = _Pending(report, state, extra_s)
         self._commands.put(pending)
-        if not pending.done.wait(self.timeout_s + 4 * self.period_s):
+        if not pending.done.wait(self.timeout_s + extra_s + 4 * self.period_s):
             self.raise_pending()
             raise DeviceTimeout(f"no reply from the device within {self.timeout_s} s")
         if pending.error is not None:
@@ -214,7 +217,7 @@ class ThreadedLink:
                     except queue.Empty:
                         self._exchange_state(self.poll_report)
                     else:
-                        reply = self.transport.exchange(pending.report)
+                        reply = self._exchange_slow(pending)
                         self.exchanges += 1
                         if pending.state:
                             self.on_state(self.now(), reply)
@@ -258,6 +261,12 @@ class ThreadedLink:
             elif delay < -self.period_s:
                 next_s = time.monotonic()  # fell behind: do not burst to catch up
         self._dead.set()
+
+    def _exchange_slow(self, pending: _Pending) -> bytes:
+        """Exchange a queued command, giving the transport `extra_s` more time if it takes it."""
+        if pending.extra_s > 0 and hasattr(self.transport, "exchange_slow"):
+            return self.transport.exchange_slow(pending.report, pending.extra_s)
+        return self.transport.exchange(pending.report)
 
     def _exchange_state(self, report: bytes) -> None:
         reply = self.transport.exchange(report)

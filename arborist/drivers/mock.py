@@ -4,7 +4,9 @@ Moves are `instant` (the arm is at the setpoint as soon as it is set) or `kinema
 runs at its velocity limit toward the setpoint in robot time). Joint torques are the gravity
 torques of the kinematics (`Arm.gravity_torques`, with the plant's payload) plus load-cell noise,
 so weighing can be tested. Faults are scripted in robot time with `script_fault` and raise the
-same exceptions the real driver raises.
+same exceptions the real driver raises. Like the board, it reports whether it is calibrated
+(`calibrated=False` starts it uncalibrated: it then refuses motion until `calibrate`) and its
+gripper reading is the last command (unless the description declares an opening sensor).
 """
 
 from __future__ import annotations
@@ -83,6 +85,7 @@ class MockRobot(Robot):
         noise: bool = True,
         realtime: bool = False,
         poll_ms: int = 5,
+        calibrated: bool = True,
         telemetry: TelemetryRecorder | None = None,
         codec: Codec = CODEC,
     ):
@@ -109,6 +112,10 @@ class MockRobot(Robot):
         self._home_offset_ticks = np.zeros(JOINTS)
         self._grip = 1.0
         self._grip_target = 1.0
+        self._sensor = description.gripper.feedback == "opening_sensor"
+        self._calibrated = bool(calibrated)
+        self._enabled = False
+        self._latest: Status | None = None
         self._held = False
         self._unplugged_at: float | None = None
         self._vmax = description.max_velocity_rad_s
@@ -209,18 +216,24 @@ class MockRobot(Robot):
             flags |= 1 << self._flags["watchdog_hold"]
         if self.settings["gravity_compensation"]:
             flags |= 1 << self._flags["gravity_compensation"]
-        if self._grip != self._grip_target:
-            flags |= 1 << self._flags["gripper_moving"]
+        if self._calibrated:
+            flags |= 1 << self._flags["calibrated"]
+        if self._enabled:
+            flags |= 1 << self._flags["enabled"]
         status = Status(
             q=self._q_true - self._offset,
             qd=self._qd.copy(),
             torque=torque,
             time_s=self._t,
-            gripper_opening=self._grip,
+            gripper_opening=self._grip if self._sensor else self._grip_target,
             flags=flags,
             watchdog_hold=self._held,
             uptime_s=self._t,
+            calibrated=self._calibrated,
+            enabled=self._enabled,
+            gripper_command=self._grip_target,
         )
+        self._latest = status
         if self.telemetry is not None:
             self.telemetry.record(self.setpoint_rad, status)
         return status
@@ -254,37 +267,66 @@ class MockRobot(Robot):
                 if lag > 0:
                     time.sleep(lag)
 
+    def _latest_status(self) -> Status | None:
+        return self._latest
+
+    def _serial(self) -> str:
+        return "MOCK"
+
+    def _refuse_uncalibrated(self) -> None:
+        if not self._calibrated:
+            code = self.codec.spec.reasons["not_calibrated"][0]
+            slot = self.codec.request_field("setpoint", "enable").slot
+            raise DeviceRejected(
+                "setpoint", self.codec.ids["setpoint"], "not_calibrated", code, slot, "enable"
+            )
+
     def _send_setpoint(self, q: np.ndarray, qd: np.ndarray) -> None:
         self._gate("setpoint")
+        self._refuse_uncalibrated()
         self._held = False
+        self._enabled = True
         self._target = q + self._offset
         if self.motion == "instant":
             self._q_true = np.where(self._stuck(), self._q_true, self._target)
             self._qd = np.zeros(JOINTS)
 
-    def _hold(self, q: np.ndarray) -> None:
+    def _hold(self, q: np.ndarray, enable: bool = True) -> None:
         self._gate("setpoint")
+        if enable:
+            self._refuse_uncalibrated()
         self._held = False
-        self._target = q + self._offset
+        self._enabled = enable
+        self._target = q + self._offset if enable else self._q_true.copy()
 
     def _send_config(self, fields: dict[str, float]) -> None:
         self._gate("pid_config")
 
-    def _calibrate(self, reads_rad: np.ndarray) -> np.ndarray:
-        self._gate("calibration")
+    def _calibrate(self, reads_rad: np.ndarray, store: bool) -> np.ndarray:
         here = self._q_true - self._offset
-        shift = here - reads_rad
-        self.codec.encode_request(
-            "calibration",
-            {f"position[{j}]": float(self.units.rad_to_ticks(shift)[j]) for j in range(JOINTS)},
-        )
-        self._offset = self._offset + shift
+        shift = self.units.rad_to_ticks(here - reads_rad)
+        offsets = self._calibration_request("relative", shift, store)
+        self._hold(reads_rad)
+        return offsets
+
+    def _calibration_request(self, mode: str, positions: np.ndarray, store: bool) -> np.ndarray:
+        self._gate("calibration")
+        fields = {f"position[{j}]": float(positions[j]) for j in range(JOINTS)}
+        self.codec.encode_request("calibration", {**fields, "mode": mode, "store": int(store)})
         # Raw encoder ticks at which each joint reads zero, in 0..ticks_per_rev as the firmware
-        # keeps them.
+        # keeps them; the mock's raw reading is its true angle (its magnets sit at zero).
         ticks_per_rev = self.description.encoder_ticks_per_rev
-        self._home_offset_ticks = np.mod(
-            self._home_offset_ticks + self.units.rad_to_ticks(shift), ticks_per_rev
-        )
+        if mode == "relative":
+            offsets = self._home_offset_ticks + positions
+        elif mode == "absolute":
+            offsets = np.asarray(positions, dtype=float)
+        else:
+            offsets = np.zeros(JOINTS)
+        self._home_offset_ticks = np.mod(offsets, ticks_per_rev)
+        wrapped = np.mod(offsets + ticks_per_rev / 2, ticks_per_rev) - ticks_per_rev / 2
+        self._offset = self.units.ticks_to_rad(wrapped)
+        self._calibrated = mode != "clear"
+        self._enabled = False
         self._target = self._q_true.copy()
         return self._home_offset_ticks.copy()
 

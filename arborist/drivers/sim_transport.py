@@ -4,6 +4,10 @@
 does, and advances its 1 kHz control loop and the physical plant only when stepped. The lockstep
 transport leaves stepping to the driver (simulated time, faster than real); the wall-clock one
 steps the firmware by the real time elapsed before every exchange (`--realtime`).
+
+The simulated board's flash (where it keeps its calibration) is saved to a state file named by
+its serial number (`arborist.drivers.state`) after every calibration and at close, and loaded
+when the same simulated arm (`arm_seed`) is connected again, as a real board keeps it.
 """
 
 from __future__ import annotations
@@ -12,10 +16,27 @@ import time
 from typing import Any
 
 from arborist.drivers.errors import DeviceDisconnected, DeviceNotFound
+from arborist.drivers.state import load_sim_flash, save_sim_flash
+
+CALIBRATION_ID = 35
+"""The calibration server's ID (fixed by the protocol): its exchanges may change the flash."""
 
 
-def load_firmware(seed: int = 0, robot_yaml: str | None = None) -> Any:
-    """A fresh simulated board for `seed`, with the description at `robot_yaml` (or default)."""
+def load_firmware(
+    seed: int = 0,
+    robot_yaml: str | None = None,
+    *,
+    arm_seed: int = 0,
+    persist: bool = True,
+    options: dict[str, Any] | None = None,
+) -> Any:
+    """A simulated board: noise and world from `seed`, the physical arm (magnet offsets, serial
+    number) from `arm_seed`, the description at `robot_yaml` (or the default), and the flash
+    saved for that arm's serial number (unless `persist` is False: a fresh, uncalibrated board).
+
+    options: the simulator's fault and wiring options (e.g. reversed_motor=[1]); a bad one is a
+    ValueError naming it.
+    """
     try:
         from arborist._firmware import Firmware
     except ImportError as error:
@@ -23,9 +44,17 @@ def load_firmware(seed: int = 0, robot_yaml: str | None = None) -> Any:
             f"the firmware simulator extension arborist._firmware is not built ({error}); "
             'run `pip install -e ".[dev]"` (needs a Rust toolchain) or use --device mock'
         ) from None
-    if robot_yaml is None:
-        return Firmware(seed=seed)
-    return Firmware(seed=seed, robot_yaml=robot_yaml)
+    kwargs: dict[str, Any] = {"seed": seed, "arm_seed": arm_seed, **(options or {})}
+    if robot_yaml is not None:
+        kwargs["robot_yaml"] = robot_yaml
+    try:
+        firmware = Firmware(**kwargs)
+        flash = load_sim_flash(firmware.serial) if persist else None
+        if flash is not None:
+            firmware = Firmware(flash=flash, **kwargs)
+    except TypeError as error:  # an unknown option name
+        raise ValueError(f"simulator option: {error}") from None
+    return firmware
 
 
 class SimPlant:
@@ -57,17 +86,39 @@ class SimPlant:
 
 
 class SimTransport:
-    """Exchanges reports with a simulated board; `step(ms)` advances its time."""
+    """Exchanges reports with a simulated board; `step(ms)` advances its time.
 
-    def __init__(self, firmware: Any):
+    persist: save the board's flash to its state file after calibrations and at close.
+    """
+
+    def __init__(self, firmware: Any, *, persist: bool = True):
         self.firmware = firmware
+        self.persist = persist
         self._closed = False
+        self._saved_flash = bytes(firmware.flash()) if persist else b""
+
+    @property
+    def serial(self) -> str:
+        """The simulated board's USB serial number."""
+        return str(self.firmware.serial)
 
     def exchange(self, report: bytes) -> bytes:
         """One request, one reply, at the firmware's present time."""
         if self._closed:
             raise DeviceDisconnected("the simulated board is closed")
-        return bytes(self.firmware.exchange(report))
+        reply = bytes(self.firmware.exchange(report))
+        if report[:4] == CALIBRATION_ID.to_bytes(4, "little"):
+            self.save_flash()
+        return reply
+
+    def save_flash(self) -> None:
+        """Write the board's flash to its state file if it changed (and persisting is on)."""
+        if not self.persist:
+            return
+        flash = bytes(self.firmware.flash())
+        if flash != self._saved_flash:
+            save_sim_flash(self.serial, flash)
+            self._saved_flash = flash
 
     def step(self, ms: int) -> None:
         """Run the firmware's control loop and the plant for `ms` milliseconds."""
@@ -80,15 +131,17 @@ class SimTransport:
         return self.firmware.time_ms / 1000.0
 
     def close(self) -> None:
-        """Refuse further exchanges."""
-        self._closed = True
+        """Save the flash and refuse further exchanges."""
+        if not self._closed:
+            self._closed = True
+            self.save_flash()
 
 
 class WallClockSimTransport(SimTransport):
     """A simulated board paced to the wall clock: each exchange first catches up real time."""
 
-    def __init__(self, firmware: Any, clock: Any = time.monotonic):
-        super().__init__(firmware)
+    def __init__(self, firmware: Any, clock: Any = time.monotonic, *, persist: bool = True):
+        super().__init__(firmware, persist=persist)
         self._clock = clock
         self._start_s = clock()
         self._start_ms = int(firmware.time_ms)

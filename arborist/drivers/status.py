@@ -10,14 +10,21 @@ from arborist.drivers.codec import CODEC, Codec
 from arborist.drivers.spec import JOINTS
 from arborist.units import JointUnits
 
+_NO_JOINTS = (False, False, False)
+
 
 @dataclass(frozen=True)
 class Status:
     """The arm's state at robot time `time_s`.
 
     q (rad), qd (rad/s) and torque (N·m, the load-cell reading: the torque each motor holds) are
-    numpy arrays of 3; gripper_opening is 0 (closed) .. 1 (open); flags is the raw bitfield, with
-    watchdog_hold decoded (the firmware holds the pose after host silence until a new setpoint).
+    numpy arrays of 3. gripper_command is the last gripper command, 1 open .. 0 closed (the board
+    has no jaw sensor); gripper_opening is the same number unless the robot description declares
+    an opening sensor (`gripper: {feedback: opening_sensor}`), whose reading the board then reports
+    in that slot. flags is the raw bitfield, decoded into watchdog_hold (the pose is held after
+    host silence until a new setpoint), calibrated (home offsets valid), enabled (the drives
+    follow the controller; clear: every servo at stop), and per joint encoder_fault (a bad
+    encoder reading stopped that joint) and limit_stop (beyond a limit, drive toward it cut).
     """
 
     q: np.ndarray
@@ -28,9 +35,14 @@ class Status:
     flags: int
     watchdog_hold: bool
     uptime_s: float = 0.0
+    calibrated: bool = True
+    enabled: bool = True
+    encoder_fault: tuple[bool, bool, bool] = _NO_JOINTS
+    limit_stop: tuple[bool, bool, bool] = _NO_JOINTS
+    gripper_command: float = 1.0
 
     def flag(self, name: str) -> bool:
-        """Whether a flag named in the spec's `flags` (e.g. 'torque_saturated') is set."""
+        """Whether a flag named in the spec's `flags` (e.g. 'drive_saturated') is set."""
         bits = CODEC.spec.flags
         if name not in bits:
             raise KeyError(f"unknown status flag {name!r}; the spec defines {', '.join(bits)}")
@@ -42,6 +54,32 @@ class Status:
         return tuple(name for name, bit in CODEC.spec.flags.items() if self.flags >> bit & 1)
 
 
+def joint_bits(flags: int, bits: tuple[int, ...]) -> tuple[bool, bool, bool]:
+    """The per-joint booleans of a joint-indexed flag (bits of `name[0..2]`)."""
+    return tuple(bool(flags >> bit & 1) for bit in bits)  # type: ignore[return-value]
+
+
+def flag_decoder(codec: Codec):
+    """A function flags -> dict of the Status flag fields, with the bit numbers from the spec."""
+    spec_flags = codec.spec.flags
+    watchdog = spec_flags["watchdog_hold"]
+    calibrated = spec_flags["calibrated"]
+    enabled = spec_flags["enabled"]
+    fault = tuple(spec_flags[f"encoder_fault[{j}]"] for j in range(JOINTS))
+    limit = tuple(spec_flags[f"limit_stop[{j}]"] for j in range(JOINTS))
+
+    def decode(flags: int) -> dict:
+        return {
+            "watchdog_hold": bool(flags >> watchdog & 1),
+            "calibrated": bool(flags >> calibrated & 1),
+            "enabled": bool(flags >> enabled & 1),
+            "encoder_fault": joint_bits(flags, fault),
+            "limit_stop": joint_bits(flags, limit),
+        }
+
+    return decode
+
+
 class StatusDecoder:
     """Builds `Status` from the raw slots of a state reply (status or setpoint), fast."""
 
@@ -51,9 +89,9 @@ class StatusDecoder:
         self._qd = np.array([slot("status", f"velocity[{j}]") for j in range(JOINTS)])
         self._tau = np.array([slot("status", f"torque[{j}]") for j in range(JOINTS)])
         self._flags = slot("status", "flags")
-        self._gripper = slot("status", "gripper_opening")
+        self._gripper = slot("status", "gripper_command")
         self._uptime = slot("status", "uptime")
-        self._watchdog_bit = codec.spec.flags["watchdog_hold"]
+        self._decode_flags = flag_decoder(codec)
         self.units = units
         self.flag_bits = dict(codec.spec.flags)
         # q, qd and torque in one affine map of nine gathered slots: si = raw[idx] * mul + add.
@@ -69,13 +107,15 @@ class StatusDecoder:
         raw = np.asarray(values)
         si = raw[self._idx] * self._mul + self._add
         flags = int(raw[self._flags])
+        gripper = float(raw[self._gripper])
         return Status(
             q=si[0:JOINTS],
             qd=si[JOINTS : 2 * JOINTS],
             torque=si[2 * JOINTS :],
             time_s=time_s,
-            gripper_opening=float(raw[self._gripper]),
+            gripper_opening=gripper,
             flags=flags,
-            watchdog_hold=bool(flags >> self._watchdog_bit & 1),
             uptime_s=float(raw[self._uptime]),
+            gripper_command=gripper,
+            **self._decode_flags(flags),
         )
