@@ -181,6 +181,7 @@ pub struct Joint {
     /// +1 when the raw encoder ticks grow toward +q, else -1.
     pub encoder_polarity: i32,
     pub servo: Servo,
+    pub gear: Gear,
     /// Reduction from servo horn to joint (joint teeth / servo teeth).
     pub gear_ratio: f64,
     /// Joint torque at full command against a stalled joint, at the supply voltage, N·m.
@@ -365,6 +366,7 @@ fn joint(index: usize, file: &JointFile, supply_v: f64) -> Result<Joint, Descrip
         motor_polarity: polarity(&at("motor_polarity"), file.motor_polarity)?,
         encoder_polarity: polarity(&at("encoder_polarity"), file.encoder_polarity)?,
         servo,
+        gear: file.gear,
         gear_ratio,
         stall_torque_nm: servo.stall_torque_nm * volts * gear_ratio,
         no_load_speed_rad_s: servo.no_load_speed_rad_s * volts / gear_ratio,
