@@ -1,10 +1,18 @@
-"""`arborist calibrate camera`: calibrate a camera against a checkerboard at a known table pose."""
+"""`arborist calibrate arm | load-cells | camera`: bring-up calibrations, each written to a file.
+
+`calibrate arm` homes the encoders at the calibration pose and `calibrate load-cells` fits each
+joint's load-cell offset and scale; both write into the user's own robot description (a copy,
+created from the packaged one if missing). `calibrate camera` saves a pixel->table calibration.
+"""
 
 from __future__ import annotations
 
 import argparse
+import datetime
 import math
 import sys
+from pathlib import Path
+from typing import Any
 
 
 def _pattern(text: str) -> tuple[int, int]:
@@ -27,10 +35,65 @@ def _xy(text: str) -> tuple[float, float]:
     return x, y
 
 
+ROBOT_COPY_HELP = (
+    "your robot description file, written with the result (created from the packaged one if "
+    "missing; default arm-SERIAL.yaml here)"
+)
+
+
+def _register_arm(sub: argparse._SubParsersAction) -> None:
+    from arborist.cli.device import add_device_arguments
+
+    arm = sub.add_parser(
+        "arm",
+        help="home the encoders at the calibration pose, store them on the board and in --robot",
+        description="Put the arm in the calibration pose (DH zero: upper arm horizontal, forearm "
+        "straight down), hold it still; the readings are averaged and sent to the board's "
+        "calibration server, checked to read zero, stored in the board's flash and written into "
+        "your robot description. Running it again in the same pose changes nothing.",
+    )
+    add_device_arguments(arm, robot_help=ROBOT_COPY_HELP)
+    arm.add_argument("--yes", action="store_true", help="do not wait for Enter (tests, CI, sim)")
+    arm.add_argument("--force", action="store_true",
+                     help="re-calibrate a calibrated arm that reads far from the pose")  # fmt: skip
+    arm.add_argument("--average-s", type=float, default=0.5, help="averaging window, s (0.5)")
+    arm.set_defaults(handler=run_arm)
+
+
+def _register_load_cells(sub: argparse._SubParsersAction) -> None:
+    from arborist.cli.device import add_device_arguments
+
+    cells = sub.add_parser(
+        "load-cells",
+        help="fit each joint's load-cell offset and scale from known masses at the tool",
+        description="At a known pose, read the load cells empty, then with each known mass at "
+        "the tool (on the simulator the command hangs it; on a real arm you do), then empty "
+        "again. Fits offset and scale per joint by least squares through the kinematics, reports "
+        "their uncertainty, the noise floor and whether the mission's weight classes can be told "
+        "apart, and writes the result into your robot description (after `calibrate arm`).",
+    )
+    add_device_arguments(cells, robot_help=ROBOT_COPY_HELP)
+    cells.add_argument("--mass-kg", type=float, action="append", default=[],
+                       help="a known mass at the tool, kg (repeatable; e.g. 0.25)")  # fmt: skip
+    cells.add_argument("--pose-deg", type=float, nargs=3, default=[0.0, 60.0, 30.0],
+                       metavar=("Q1", "Q2", "Q3"),
+                       help="the pose to calibrate at, deg (weighing pose 0 60 30)")  # fmt: skip
+    cells.add_argument("--average-s", type=float, default=2.0,
+                       help="averaging window per reading, s (2)")  # fmt: skip
+    cells.add_argument("--mission", type=Path,
+                       help="a mission whose sorting.weight_classes_g to check")  # fmt: skip
+    cells.add_argument("--window-s", type=float, default=0.3,
+                       help="the weigh node's averaging window to judge, s (0.3)")  # fmt: skip
+    cells.add_argument("--yes", action="store_true", help="do not wait for Enter (tests, CI)")
+    cells.set_defaults(handler=run_load_cells)
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add `calibrate camera` to the command line."""
-    calibrate = subparsers.add_parser("calibrate", help="calibrate a device or the camera")
+    """Add `calibrate arm`, `calibrate load-cells` and `calibrate camera` to the command line."""
+    calibrate = subparsers.add_parser("calibrate", help="calibrate the arm, load cells or camera")
     sub = calibrate.add_subparsers(dest="target", metavar="TARGET", required=True)
+    _register_arm(sub)
+    _register_load_cells(sub)
     camera = sub.add_parser(
         "camera",
         help="find a checkerboard at a known pose and save the pixel->table calibration",
@@ -97,3 +160,195 @@ def run_camera(args: argparse.Namespace) -> int:
           f"max {result.max_error_mm:.3f} mm")  # fmt: skip
     print(f"wrote {args.output}")
     return 0
+
+
+def _fail(command: str, message: str) -> int:
+    print(f"arborist calibrate {command}: {message}", file=sys.stderr)
+    return 1
+
+
+def open_with_copy(args: argparse.Namespace, *, create: bool) -> tuple[Any, Path]:
+    """Connect with the user's description copy (--robot, or arm-SERIAL.yaml for the board's
+    serial): (robot, path). The copy is created from the packaged description if missing and
+    `create`; it is loaded before the arm is configured, so its polarity is what is sent."""
+    from arborist.cli.device import connect_from_args
+    from arborist.drivers.description_file import user_copy
+
+    if args.robot:
+        path = user_copy(args.robot, create=create)
+        return connect_from_args(args, robot=path), path
+    with connect_from_args(args, configure_on_connect=False) as probe:
+        serial = probe.serial or "unknown"
+    path = user_copy(f"arm-{serial}.yaml", create=create)
+    return connect_from_args(args, robot=path), path
+
+
+def _wait_for_pose(robot: Any, args: argparse.Namespace) -> None:
+    from arborist.drivers.homing import POSE_TEXT
+
+    if robot.kind != "hid":
+        print(f"the simulated arm powers up in the calibration pose ({POSE_TEXT})")
+        return
+    print(f"Put the arm in the calibration pose: {POSE_TEXT}.")
+    print("The docs/hardware.md picture shows it. Hold it still.")
+    if not args.yes:
+        input("Press Enter when it is there (Ctrl-C to stop) ")
+
+
+def run_arm(args: argparse.Namespace) -> int:
+    """Calibrate the arm and write its home offsets; exit 1 with a message on any error."""
+    from arborist.drivers import DeviceError
+    from arborist.drivers.description_file import DescriptionFileError, write_fields
+    from arborist.drivers.homing import CalibrationError, calibrate_arm
+
+    if not args.average_s > 0:
+        return _fail("arm", f"--average-s must be > 0, got {args.average_s}")
+    try:
+        robot, path = open_with_copy(args, create=True)
+    except (DeviceError, DescriptionFileError, ValueError) as error:
+        return _fail("arm", str(error))
+    try:
+        with robot:
+            _wait_for_pose(robot, args)
+            result = calibrate_arm(robot, average_s=args.average_s, force=args.force)
+            ticks = robot.description.encoder_ticks_per_rev
+            offsets = [round(float(v) % ticks, 3) for v in result.home_offset_ticks]
+            previous = robot.description.calibration
+            same = previous is not None and list(previous.home_offset_ticks) == offsets
+            if not same:
+                today = datetime.datetime.now(datetime.UTC).date().isoformat()
+                write_fields(path, {("calibration",): {"home_offset_ticks": offsets,
+                                                       "date": today}})  # fmt: skip
+    except (DeviceError, CalibrationError, DescriptionFileError) as error:
+        return _fail("arm", str(error))
+    print(f"arm {robot.serial}: home offsets {offsets} ticks "
+          f"(spread while averaging {result.spread_ticks.round(1).tolist()} ticks)")  # fmt: skip
+    print(f"the pose reads {[round(math.degrees(v), 3) for v in result.reading_rad]} deg")
+    if not result.changed:
+        print("already calibrated in this pose: nothing changed on the board")
+    print("stored in the board's flash" if result.stored else "NOT stored in the board's flash")
+    print(f"{'unchanged' if same else 'wrote'} {path}")
+    return 0
+
+
+def _weight_classes(path: Path) -> tuple[dict[str, tuple[float, float]], float]:
+    """sorting.weight_classes_g and rate_hz of a mission file (ValueError naming the file)."""
+    from arborist.yamlsource import YamlSyntaxError, load_yaml
+
+    try:
+        data, locations = load_yaml(path)
+    except (YamlSyntaxError, OSError) as error:
+        raise ValueError(str(error)) from None
+    classes = (
+        (data.get("sorting") or {}).get("weight_classes_g") if isinstance(data, dict) else None
+    )
+    if not isinstance(classes, dict) or not classes:
+        raise ValueError(f"{path}: has no sorting.weight_classes_g to check")
+    try:
+        spans = {str(k): (float(v[0]), float(v[1])) for k, v in classes.items()}
+    except (TypeError, ValueError, IndexError):
+        where = locations.of(("sorting", "weight_classes_g"))
+        raise ValueError(f"{where}: weight classes must be name: [low_g, high_g]") from None
+    return spans, float(data.get("rate_hz", 100))
+
+
+def _hang(robot: Any, mass_kg: float, args: argparse.Namespace) -> None:
+    """Put `mass_kg` at the tool: the simulated world's hook on sim/mock, the user's hands on hid;
+    the firmware is told, so its gravity feed-forward holds it."""
+    if robot.plant is not None:
+        robot.plant.set_payload(mass_kg)
+    elif mass_kg > 0:
+        print(f"Hang the {mass_kg:g} kg mass at the tool (the gripper's centre).")
+        if not args.yes:
+            input("Press Enter when it hangs still ")
+    else:
+        print("Take the mass off the tool.")
+        if not args.yes:
+            input("Press Enter when the tool is empty ")
+    robot.set_payload(mass_kg)
+    robot.sleep(0.5)  # let the arm settle under the new load
+
+
+def run_load_cells(args: argparse.Namespace) -> int:
+    """Calibrate the load cells and write them into the description; exit 1 on any error."""
+    import numpy as np
+
+    from arborist.drivers import DeviceError
+    from arborist.drivers.description_file import DescriptionFileError, write_fields
+    from arborist.drivers.load_cells import (
+        LoadCellCalibrationError,
+        check_masses,
+        fit_joints,
+        mass_resolution,
+        read_counts,
+    )
+    from arborist.drivers.moves import MoveError, move_to
+    from arborist.kinematics import Arm
+
+    try:
+        check_masses(args.mass_kg)
+        if not (args.average_s > 0 and args.window_s > 0):
+            raise ValueError("--average-s and --window-s must be > 0")
+        classes, rate_hz = _weight_classes(args.mission) if args.mission else ({}, 100.0)
+        robot, path = open_with_copy(args, create=False)
+    except (DeviceError, DescriptionFileError, LoadCellCalibrationError, ValueError) as error:
+        return _fail("load-cells", str(error))
+    try:
+        with robot:
+            if not robot.status().calibrated:
+                raise LoadCellCalibrationError(
+                    "the arm is not calibrated: run `arborist calibrate arm` first"
+                )
+            pose = np.radians(args.pose_deg)
+            move_to(robot, pose)
+            robot.sleep(0.5)
+            readings = [read_counts(robot, 0.0, args.average_s)]
+            for mass in args.mass_kg:
+                _hang(robot, mass, args)
+                readings.append(read_counts(robot, mass, args.average_s))
+            _hang(robot, 0.0, args)
+            after = read_counts(robot, 0.0, args.average_s)
+            arm = Arm(robot.description)
+            samples = int(robot.settings["load_cell_samples"])
+            default_scale = robot.units.scale_nm_per_count
+            fits = fit_joints(arm, [*readings, after], samples, default_scale)
+            hysteresis = after.mean_counts - readings[0].mean_counts
+            replies = max(1, round(args.window_s * rate_hz))
+            resolution = mass_resolution(
+                arm, readings[0].q_rad, fits, samples, replies, hysteresis, classes
+            )
+            today = datetime.datetime.now(datetime.UTC).date().isoformat()
+            values, notes = {}, {}
+            for j, fit in enumerate(fits):
+                cell = {"offset_counts": round(fit.offset_counts, 2),
+                        "scale_nm_per_count": float(f"{fit.scale_nm_per_count:.6g}"),
+                        "noise_counts": round(max(fit.noise_counts, 0.01), 2)}  # fmt: skip
+                values[("joints", j, "load_cell")] = cell
+                scale_note = (
+                    f"scale ±{fit.scale_sigma_nm_per_count:.2g}" if fit.scaled
+                    else "scale kept (this joint does not feel a vertical load)"
+                )  # fmt: skip
+                notes[("joints", j, "load_cell")] = (
+                    f"arborist calibrate load-cells: {today}, offset ±"
+                    f"{fit.offset_sigma_counts:.2g} counts, {scale_note}"
+                )
+            write_fields(path, values, notes)
+    except (DeviceError, DescriptionFileError, LoadCellCalibrationError, MoveError) as error:
+        return _fail("load-cells", str(error))
+    names = [j.name for j in robot.description.joints]
+    print(f"{'joint':10} {'offset counts':>18} {'scale N·m/count':>26} {'noise counts':>13}")
+    for name, fit in zip(names, fits, strict=True):
+        scale = (f"{fit.scale_nm_per_count:.5f} ± {fit.scale_sigma_nm_per_count:.5f}"
+                 if fit.scaled else f"{fit.scale_nm_per_count:.5f} (kept)")  # fmt: skip
+        print(f"{name:10} {fit.offset_counts:9.1f} ± {fit.offset_sigma_counts:6.2f} "
+              f"{scale:>26} {fit.noise_counts:13.2f}")  # fmt: skip
+    print(f"hysteresis (empty before vs after): {hysteresis.round(2).tolist()} counts")
+    print(f"weighing with {resolution.replies} status replies averaged: 1 sigma "
+          f"{resolution.sigma_g:.1f} g, hysteresis {resolution.hysteresis_g:.1f} g, "
+          f"resolution ±{resolution.resolution_g:.1f} g")  # fmt: skip
+    for name, ok in resolution.classes.items():
+        low, high = classes[name]
+        verdict = "can be told apart" if ok else "CANNOT be told apart (average longer)"
+        print(f"  class {name} [{low:g}, {high:g}) g: {verdict}")
+    print(f"wrote {path}")
+    return 0 if resolution.separable else 1

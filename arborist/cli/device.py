@@ -1,4 +1,6 @@
-"""`arborist device list | status`: see which boards are plugged in and read an arm's state."""
+"""`arborist device list | status | check`: the boards plugged in (with their serial numbers and
+calibration), an arm's state, and its commissioning check. Also the device options that every
+command talking to an arm shares (`add_device_arguments`, `connect_from_args`)."""
 
 from __future__ import annotations
 
@@ -6,6 +8,86 @@ import argparse
 import math
 import sys
 import time
+from typing import Any
+
+SIM_FAULTS = {
+    # --sim-fault KIND[:JOINT]: the simulator option it sets (fw-sim's Firmware options).
+    "reversed": "reversed_motor",
+    "reversed-encoder": "reversed_encoder",
+    "stuck": "stuck_encoder",
+    "noisy": "load_cell_noise_counts",
+    "silent": "silent",
+}
+NOISY_COUNTS = 60.0
+"""The load-cell noise (counts, 1 sigma) of `--sim-fault noisy:J`: far above a healthy cell's."""
+
+
+def sim_fault(text: str) -> tuple[str, int | None]:
+    """An argparse type for --sim-fault: KIND or KIND:JOINT (joint 0..2)."""
+    kind, _, joint = text.partition(":")
+    if kind not in SIM_FAULTS:
+        raise argparse.ArgumentTypeError(
+            f"unknown simulator fault {kind!r}; expected one of {', '.join(SIM_FAULTS)}"
+        )
+    if kind == "silent":
+        if joint:
+            raise argparse.ArgumentTypeError("silent takes no joint")
+        return kind, None
+    if joint not in ("0", "1", "2"):
+        raise argparse.ArgumentTypeError(f"{kind} needs a joint 0..2, e.g. {kind}:1")
+    return kind, int(joint)
+
+
+def sim_options(faults: list[tuple[str, int | None]]) -> dict[str, Any]:
+    """The simulator's Firmware options for a list of --sim-fault values."""
+    options: dict[str, Any] = {}
+    for kind, joint in faults:
+        name = SIM_FAULTS[kind]
+        if kind == "silent":
+            options[name] = True
+        elif kind == "noisy":
+            counts = options.setdefault(name, [None, None, None])
+            counts[joint] = NOISY_COUNTS
+        else:
+            options.setdefault(name, []).append(joint)
+    return options
+
+
+def add_device_arguments(parser: argparse.ArgumentParser, *, robot_help: str = "") -> None:
+    """--device, --robot, --seed, --arm-seed and --sim-fault, as every arm command has them."""
+    from arborist.cli.mission import device_kind
+
+    parser.add_argument(
+        "--device", type=device_kind, default="sim", help="sim | mock | hid | hid:SERIAL (sim)"
+    )
+    parser.add_argument(
+        "--robot", help=robot_help or "robot description name or file (default: rbe3001)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="simulator noise seed")
+    parser.add_argument(
+        "--arm-seed", type=int, default=0, help="which simulated arm (its magnets and serial)"
+    )
+    parser.add_argument(
+        "--sim-fault", type=sim_fault, action="append", default=[], metavar="KIND[:JOINT]",
+        help=f"simulator only: script a fault ({', '.join(SIM_FAULTS)}), repeatable",
+    )  # fmt: skip
+
+
+def connect_from_args(args: argparse.Namespace, robot: Any = None, **options: Any) -> Any:
+    """connect() with the device options of `add_device_arguments` (robot: overrides --robot)."""
+    from arborist.drivers import connect, split_kind
+
+    kind, _ = split_kind(args.device)
+    description = robot if robot is not None else args.robot
+    if kind == "sim":
+        options.setdefault("arm_seed", args.arm_seed)
+        if args.sim_fault:
+            options["sim_options"] = sim_options(args.sim_fault)
+    elif args.sim_fault:
+        raise ValueError("--sim-fault applies to --device sim only")
+    if kind == "hid" and getattr(args, "path", None):
+        options["path"] = args.path
+    return connect(args.device, description, seed=args.seed, **options)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

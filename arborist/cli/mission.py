@@ -24,11 +24,24 @@ def view_wanted(flag: bool) -> bool:
     return flag and os.environ.get(NO_VIEW_ENV, "").strip() in ("", "0")
 
 
+def device_kind(text: str) -> str:
+    """An argparse type for --device: sim, mock, hid or hid:SERIAL (arborist.drivers.connect)."""
+    from arborist.drivers import split_kind
+
+    try:
+        split_kind(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the mission subcommands."""
     run = subparsers.add_parser("run", help="validate and run a mission")
     run.add_argument("mission", type=Path, help="mission file (YAML)")
-    run.add_argument("--device", choices=("sim", "mock", "hid"), help="override the mission's")
+    run.add_argument(
+        "--device", type=device_kind, help="sim | mock | hid | hid:SERIAL, overrides the mission's"
+    )
     run.add_argument("--world", type=Path, help="world file, overrides the mission's world:")
     run.add_argument("--seed", type=int, default=0, help="simulator / mock seed (default 0)")
     pace = run.add_mutually_exclusive_group()
@@ -40,6 +53,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     run.add_argument(
         "--report", type=Path, help="run report path (default runs/<mission>-<seed>.json)"
+    )
+    run.add_argument(
+        "--allow-uncalibrated",
+        action="store_true",
+        help="run on a real arm that is not calibrated (for a mission that homes it itself)",
     )
     run.add_argument(
         "--no-view",
@@ -117,6 +135,7 @@ def _run(args: argparse.Namespace) -> int:
         view=view_wanted(args.view),
         record=True,
         registry=registry,
+        allow_uncalibrated=args.allow_uncalibrated,
     )
     if result.issues:
         _print_issues(result.issues)

@@ -63,6 +63,7 @@ __all__ = [
     "connect",
     "list_hid_devices",
     "load_telemetry",
+    "split_kind",
 ]
 
 _OPTIONS = {
@@ -104,6 +105,18 @@ def _recorder(telemetry: TelemetryRecorder | str | Path | None) -> TelemetryReco
     return TelemetryRecorder(telemetry)
 
 
+def split_kind(kind: str) -> tuple[str, str | None]:
+    """("hid", "SERIAL") from "hid:SERIAL", (kind, None) for a plain kind; ValueError naming
+    the kinds for anything else."""
+    base, sep, serial = kind.partition(":")
+    if base not in KINDS or (sep and (base != "hid" or not serial)):
+        raise ValueError(
+            f"unknown device {kind!r}; expected one of {', '.join(KINDS)} or hid:SERIAL "
+            "(a serial number from `arborist device list`)"
+        )
+    return base, serial or None
+
+
 def connect(
     kind: str = "sim",
     robot: RobotDescription | str | Path | None = None,
@@ -116,8 +129,9 @@ def connect(
     """Connect to an arm and return its Robot.
 
     kind: "sim" (firmware simulator, simulated time unless `realtime`), "mock" (pure Python) or
-    "hid" (the board over USB). robot: a RobotDescription, a built-in name or a description file
-    (default: the built-in rbe3001). seed: the simulator's and mock's noise seed. telemetry: a CSV
+    "hid" (the board over USB; "hid:SERIAL" picks the board with that USB serial number).
+    robot: a RobotDescription, a built-in name or a description file (default: the built-in
+    rbe3001). seed: the simulator's and mock's noise seed. telemetry: a CSV
     path or a TelemetryRecorder that receives every state exchange.
 
     Options. sim: poll_ms (lockstep status poll period, default 5), rate_hz and timeout_s
@@ -130,8 +144,9 @@ def connect(
     default 100), rate_hz (status polling, default 500), timeout_s, hid_module (a stand-in for
     `hid`).
     """
-    if kind not in KINDS:
-        raise ValueError(f"unknown device kind {kind!r}; expected one of {', '.join(KINDS)}")
+    kind, serial = split_kind(kind)
+    if serial is not None:
+        options = {**options, "serial": serial}
     unknown = set(options) - _OPTIONS[kind]
     if unknown:
         raise TypeError(

@@ -211,17 +211,32 @@ class Robot(ABC):
         self._send_config(fields)
         self.settings = settings
 
-    def calibrate(self, reads_rad: Any = None, *, store: bool = False) -> np.ndarray:
+    def calibrate(
+        self, reads_rad: Any = None, *, store: bool = False, measured_rad: Any = None
+    ) -> np.ndarray:
         """Re-home the encoders so the present pose reads `reads_rad` (default zero, as the seed's
         calibration server does; the calibration pose is DH zero); `store` also writes the home
-        offsets to the board's flash. Then holds that pose. Returns the new home offsets, ticks.
+        offsets to the board's flash. `measured_rad` is the present reading as the caller
+        averaged it (default: the latest status). Then holds that pose. Returns the new home
+        offsets, ticks.
         """
         target = np.zeros(JOINTS) if reads_rad is None else self.check_joints(reads_rad)
+        here = self.status().q if measured_rad is None else joint_vector(measured_rad, "measured")
         self._ensure_open()
         self._log("calibrate", reads_rad=_floats(target), store=bool(store))
-        offsets = self._calibrate(target, bool(store))
+        shift = self.units.rad_to_ticks(np.asarray(here) - target)
+        offsets, _ = self._calibration_request("relative", shift, bool(store))
+        self._hold(target)
         self.setpoint_rad = target
         return offsets
+
+    def read_calibration(self, *, store: bool = False) -> tuple[np.ndarray, bool]:
+        """The home offsets in force (ticks) and whether flash holds them; `store` writes them to
+        flash first. Sends a relative calibration of zero ticks, which changes no offset (but,
+        like every calibration, puts the drives at stop until the next move)."""
+        self._ensure_open()
+        self._log("read_calibration", store=bool(store))
+        return self._calibration_request("relative", np.zeros(JOINTS), bool(store))
 
     def restore_calibration(self, home_offset_ticks: Any, *, store: bool = False) -> np.ndarray:
         """Set the home offsets directly (raw encoder ticks at which each joint reads zero, as
@@ -230,7 +245,7 @@ class Robot(ABC):
         offsets = joint_vector(home_offset_ticks, "home_offset_ticks")
         self._ensure_open()
         self._log("restore_calibration", home_offset_ticks=_floats(offsets), store=bool(store))
-        return self._calibration_request("absolute", offsets, bool(store))
+        return self._calibration_request("absolute", offsets, bool(store))[0]
 
     def clear_calibration(self, *, store: bool = False) -> None:
         """Forget the home offsets (the arm reads uncalibrated, drives at stop); `store` also
@@ -377,11 +392,11 @@ class Robot(ABC):
     def _send_config(self, fields: dict[str, float]) -> None: ...
 
     @abstractmethod
-    def _calibrate(self, reads_rad: np.ndarray, store: bool) -> np.ndarray: ...
-
-    @abstractmethod
-    def _calibration_request(self, mode: str, positions: np.ndarray, store: bool) -> np.ndarray:
-        """One calibration request (mode relative/absolute/clear); the home offsets, ticks."""
+    def _calibration_request(
+        self, mode: str, positions: np.ndarray, store: bool
+    ) -> tuple[np.ndarray, bool]:
+        """One calibration request (mode relative/absolute/clear): the home offsets in force
+        (ticks) and whether flash holds them."""
 
     @abstractmethod
     def _latest_status(self) -> Status | None:

@@ -144,21 +144,17 @@ class DeviceRobot(Robot):
                     f"pid_config reply does not echo {name}: sent {sent}, device has {got}"
                 )
 
-    def _calibrate(self, reads_rad: np.ndarray, store: bool) -> np.ndarray:
-        here = self.units.rad_to_ticks(self.status().q)
-        shift = here - self.units.rad_to_ticks(reads_rad)
-        offsets = self._calibration_request("relative", shift, store)
-        self._hold(reads_rad)
-        return offsets
-
-    def _calibration_request(self, mode: str, positions: np.ndarray, store: bool) -> np.ndarray:
+    def _calibration_request(
+        self, mode: str, positions: np.ndarray, store: bool
+    ) -> tuple[np.ndarray, bool]:
         fields: dict[str, Any] = {f"position[{j}]": float(positions[j]) for j in range(JOINTS)}
         fields.update(mode=mode, store=int(store))
         reply = self._exchange("calibration", fields)
         if store and not reply["stored"]:
             raise MalformedReport("the board did not confirm writing the calibration to flash")
         self.link.request(self._poll, state=True)  # the status now shows the calibrated flag
-        return np.array([reply[f"home_offset[{j}]"] for j in range(JOINTS)])
+        offsets = np.array([reply[f"home_offset[{j}]"] for j in range(JOINTS)])
+        return offsets, bool(reply["stored"])
 
     def _gripper(self, command: str) -> None:
         self._exchange("gripper", {"command": command})

@@ -106,14 +106,22 @@ class MockRobot(Robot):
         self._arm = Arm(description)
         self._rng = np.random.default_rng(seed)
         self._q_true = np.array(description.home_rad, dtype=float)
+        self._magnet_ticks = np.zeros(JOINTS)
+        if not calibrated:
+            # Like a fresh arm (and the simulator): powered up in the calibration pose (DH zero)
+            # with its magnets at random angles, so it reads raw ticks until calibrated.
+            self._q_true = np.zeros(JOINTS)
+            ticks = description.encoder_ticks_per_rev
+            self._magnet_ticks = np.floor(self._rng.uniform(0, ticks, JOINTS))
         self._target = self._q_true.copy()
         self._qd = np.zeros(JOINTS)
-        self._offset = np.zeros(JOINTS)
         self._home_offset_ticks = np.zeros(JOINTS)
+        self._offset = self._reading_offset()
         self._grip = 1.0
         self._grip_target = 1.0
         self._sensor = description.gripper.feedback == "opening_sensor"
         self._calibrated = bool(calibrated)
+        self._stored = bool(calibrated)
         self._enabled = False
         self._latest: Status | None = None
         self._held = False
@@ -273,6 +281,15 @@ class MockRobot(Robot):
     def _serial(self) -> str:
         return "MOCK"
 
+    def _reading_offset(self) -> np.ndarray:
+        """reading = true angle - this (rad): the raw ticks (true angle + magnet) less the home
+        offset, wrapped to half a turn either way."""
+        ticks = self.description.encoder_ticks_per_rev
+        wrapped = (
+            np.mod(self._home_offset_ticks - self._magnet_ticks + ticks / 2, ticks) - ticks / 2
+        )
+        return self.units.ticks_to_rad(wrapped)
+
     def _refuse_uncalibrated(self) -> None:
         if not self._calibrated:
             code = self.codec.spec.reasons["not_calibrated"][0]
@@ -302,19 +319,14 @@ class MockRobot(Robot):
     def _send_config(self, fields: dict[str, float]) -> None:
         self._gate("pid_config")
 
-    def _calibrate(self, reads_rad: np.ndarray, store: bool) -> np.ndarray:
-        here = self._q_true - self._offset
-        shift = self.units.rad_to_ticks(here - reads_rad)
-        offsets = self._calibration_request("relative", shift, store)
-        self._hold(reads_rad)
-        return offsets
-
-    def _calibration_request(self, mode: str, positions: np.ndarray, store: bool) -> np.ndarray:
+    def _calibration_request(
+        self, mode: str, positions: np.ndarray, store: bool
+    ) -> tuple[np.ndarray, bool]:
         self._gate("calibration")
         fields = {f"position[{j}]": float(positions[j]) for j in range(JOINTS)}
         self.codec.encode_request("calibration", {**fields, "mode": mode, "store": int(store)})
         # Raw encoder ticks at which each joint reads zero, in 0..ticks_per_rev as the firmware
-        # keeps them; the mock's raw reading is its true angle (its magnets sit at zero).
+        # keeps them.
         ticks_per_rev = self.description.encoder_ticks_per_rev
         if mode == "relative":
             offsets = self._home_offset_ticks + positions
@@ -323,12 +335,12 @@ class MockRobot(Robot):
         else:
             offsets = np.zeros(JOINTS)
         self._home_offset_ticks = np.mod(offsets, ticks_per_rev)
-        wrapped = np.mod(offsets + ticks_per_rev / 2, ticks_per_rev) - ticks_per_rev / 2
-        self._offset = self.units.ticks_to_rad(wrapped)
+        self._offset = self._reading_offset()
         self._calibrated = mode != "clear"
+        self._stored = store or (self._stored and mode == "relative" and not positions.any())
         self._enabled = False
         self._target = self._q_true.copy()
-        return self._home_offset_ticks.copy()
+        return self._home_offset_ticks.copy(), self._stored
 
     def _gripper(self, command: str) -> None:
         self._gate("gripper")

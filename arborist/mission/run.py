@@ -234,6 +234,7 @@ class MissionRun:
         connect: Connector | None = None,
         device_options: dict[str, Any] | None = None,
         keep_robot_open: bool = False,
+        allow_uncalibrated: bool = False,
     ):
         if (record or view) and report_path is None:
             raise ValueError("MissionRun: record/view need a report_path to record beside")
@@ -250,6 +251,7 @@ class MissionRun:
         self.keep_robot_open = keep_robot_open
         self._connect = connect
         self._device_options = dict(device_options or {})
+        self.allow_uncalibrated = allow_uncalibrated
         self.report = RunReport(mission.name, self.device, seed, clock=lambda: 0.0)
         self.context: Context | None = None
         self.runner: Runner | None = None
@@ -294,6 +296,10 @@ class MissionRun:
             self.robot = self._open_robot(telemetry)
         robot = self.robot
         self.report.clock = robot.now
+        # arm-host (#19): an uncalibrated arm is refused on hid, homed on sim, before any move.
+        self.report.extra["calibration"] = _ensure_calibrated(
+            robot, self.allow_uncalibrated, self.report
+        )
         self.start_s = float(robot.now())
         self.report.start_s = self.start_s
         self._add_view_observers()
@@ -476,6 +482,19 @@ class MissionRun:
         return problems
 
 
+def _ensure_calibrated(robot: Any, allow: bool, report: RunReport) -> str:
+    """arborist.drivers.homing.ensure_calibrated, its warnings in the report and on stderr."""
+    import sys
+
+    from arborist.drivers.homing import ensure_calibrated
+
+    def warn(message: str) -> None:
+        report.note(message, level="warning")
+        print(f"arborist: warning: {message}", file=sys.stderr)
+
+    return ensure_calibrated(robot, allow_uncalibrated=allow, warn=warn)
+
+
 def run_mission(
     mission: str | Path,
     *,
@@ -490,6 +509,7 @@ def run_mission(
     registry: Registry | None = None,
     robot: Any = None,
     connect: Connector | None = None,
+    allow_uncalibrated: bool = False,
 ) -> RunResult:
     """Validate and run a mission to its end; never raises for a bad mission or device fault.
 
@@ -499,7 +519,8 @@ def run_mission(
     TickSnapshot; an observer's optional close() is called when the run ends. record: also write
     the tree log and telemetry beside the report, for `arborist replay`. view: also open a live
     meshcat view (implies record); off by default so library callers and tests start no server.
-    `arborist run` records always and opens the view unless --no-view. See MissionRun.
+    `arborist run` records always and opens the view unless --no-view. allow_uncalibrated: run
+    on a real board that is not calibrated (else refused, exit 3). See MissionRun.
     """
     path = Path(mission)
     report_path = Path(report_path) if report_path else default_report_path(path, seed)
@@ -523,6 +544,7 @@ def run_mission(
         record=record,
         robot=robot,
         connect=connect,
+        allow_uncalibrated=allow_uncalibrated,
     )
     try:
         run.start()
