@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from arborist.behaviours import Input, Param, Status
+from arborist.plugins.load_cell import TorqueAverage, has_jaw_sensor, held_mass_g, min_held_mass_g
 from arborist.plugins.skill_support import MotionSkill, object_id
 from arborist.plugins.sorting import SortingError
 
@@ -15,8 +16,11 @@ class Place(MotionSkill):
 
     Verifies the release: on the sim the object must have landed in that bin. Records the
     decision and the outcome (bin, where it was released, placed or not) in the run report.
-    After the release the gain schedule's empty-gripper gains are sent (weigh sent the payload's).
-    Fails with "object dropped" when nothing is held on arrival.
+    After the release the gain schedule's empty-gripper gains are sent (weigh sent the payload's)
+    and the firmware's payload is set to 0. Fails with "object dropped" when nothing is held on
+    arrival: without a jaw sensor, when the load cells weigh less than half the object's mass
+    against the tare that weigh used (the torques went back to tare); with one, when the jaw
+    closed fully.
     """
 
     type_name = "place"
@@ -25,7 +29,9 @@ class Place(MotionSkill):
     above_m = Param(float, 0.02, unit="m", minimum=0.0, maximum=0.2,
                     doc="release height above the bin's walls")  # fmt: skip
     min_opening = Param(float, 0.1, minimum=0.0, maximum=1.0,
-                        doc="jaw opening below which nothing is held")  # fmt: skip
+                        doc="with a jaw sensor: opening below which nothing is held")  # fmt: skip
+    check_s = Param(float, 0.15, unit="s", minimum=0.01, maximum=2.0,
+                    doc="without one: load-cell averaging before the release")  # fmt: skip
     target = Input(dict, doc="the held object, with colour and weight_class")
 
     def initialise(self) -> None:
@@ -69,25 +75,67 @@ class Place(MotionSkill):
             if not state.done:
                 self.feedback_message = f"carrying {object_id(target)} to {self.bin_name}"
                 return Status.RUNNING
-            opening = self.jaw_opening()
-            if opening < self.min_opening:
-                self.schedule_gains(0.0)  # nothing is held any more: the empty gripper's gains
-                return self.fail(
-                    f"object dropped: nothing held on arrival at {self.bin_name} "
-                    f"(jaw opening {opening:.2f})",
-                    target,
-                )
-            self.released_at_m = self.tool_m().tolist()
-            self.context.robot.open_gripper()
-            self.schedule_gains(0.0)  # released: back to the empty gripper's gains
-            travel_s = self.context.description.gripper.travel_time_s
-            self.until_s = self.context.now() + travel_s * 1.1 + 0.02
-            self.events_before = len(self.cell.events) if self.cell is not None else 0
-            self.phase = "releasing"
+            if has_jaw_sensor(self.context.description) or "weighed_at" not in target:
+                dropped = self._dropped_by_jaw()
+                if dropped:
+                    return self._dropped(dropped, target)
+                return self._release(target)
+            self.phase = "checking"
+            self.average = TorqueAverage(self.context.robot, self.context.now(), self.check_s)
+        if self.phase == "checking":
+            if not self.average.sample(self.context.now()):
+                self.feedback_message = f"checking {object_id(target)} is still held"
+                return Status.RUNNING
+            dropped = self._dropped_by_weight(target)
+            if dropped:
+                return self._dropped(dropped, target)
+            return self._release(target)
         if self.context.now() < self.until_s:
             self.feedback_message = f"releasing {object_id(target)}"
             return Status.RUNNING
         return self._verify(target)
+
+    def _dropped_by_jaw(self) -> str:
+        opening = self.jaw_opening()
+        return f"jaw opening {opening:.2f}" if opening < self.min_opening else ""
+
+    def _dropped_by_weight(self, target: dict) -> str:
+        """Why the load cells say nothing is held any more ('' while it is)."""
+        context, average = self.context, self.average
+        weighed = target["weighed_at"]
+        mass_g = held_mass_g(
+            context.arm, average.q_rad, average.torque_nm,
+            np.asarray(weighed["q_rad"]), np.asarray(weighed["tare_nm"]),
+        )  # fmt: skip
+        samples = int(context.robot.settings["load_cell_samples"])
+        floor_g = min_held_mass_g(
+            context.arm, context.description, average.q_rad, len(average.torques), samples
+        )
+        expected_g = float(target.get("mass_g", 0.0))
+        if mass_g >= max(floor_g, 0.5 * expected_g):
+            return ""
+        return f"the load cells weigh {mass_g:.0f} g of its {expected_g:.0f} g"
+
+    def _dropped(self, why: str, target: dict) -> Status:
+        self.context.robot.set_payload(0.0)
+        self.schedule_gains(0.0)  # nothing is held any more: the empty gripper's gains
+        return self.fail(
+            f"object dropped: nothing held on arrival at {self.bin_name} ({why})",
+            target,
+            code="object_dropped",
+        )
+
+    def _release(self, target: dict) -> Status:
+        self.released_at_m = self.tool_m().tolist()
+        self.context.robot.open_gripper()
+        self.context.robot.set_payload(0.0)
+        self.schedule_gains(0.0)  # released: back to the empty gripper's gains
+        travel_s = self.context.description.gripper.travel_time_s
+        self.until_s = self.context.now() + travel_s * 1.1 + 0.02
+        self.events_before = len(self.cell.events) if self.cell is not None else 0
+        self.phase = "releasing"
+        self.feedback_message = f"releasing {object_id(target)}"
+        return Status.RUNNING
 
     def _verify(self, target: dict) -> Status:
         oid = object_id(target)

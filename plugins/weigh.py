@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from arborist.behaviours import Input, Output, Param, Status
-from arborist.plugins.load_cell import PoseMeasurement
+from arborist.plugins.load_cell import PoseMeasurement, has_jaw_sensor, min_held_mass_g
 from arborist.plugins.skill_support import object_id
 
 from arborist.weighing import WeighingError, estimate_mass
@@ -15,10 +15,12 @@ class Weigh(PoseMeasurement):
 
     Averages the load-cell torques (N·m) with the arm still, subtracts the tare taken at the
     same pose empty, solves F = J⁻ᵀτ by least squares (arborist.weighing.estimate_mass) and
-    classes the mass with the sorting rules' thresholds, then sends the PID gains of the
-    robot description's gain schedule for that payload (arborist.tuning.schedule; nothing new
-    without a schedule). Fails with "object dropped" when the jaw shows nothing held, when the
-    tare is from another pose, and when no schedule entry covers the mass.
+    classes the mass with the sorting rules' thresholds, tells the firmware the payload (its
+    gravity feed-forward then holds it) and sends the PID gains of the robot description's gain
+    schedule for that payload (arborist.tuning.schedule; nothing new without a schedule). Fails
+    with "object dropped" when nothing is held (the mass is below the load cells' noise floor,
+    or, with a jaw sensor, the jaw closed fully), when the tare is from another pose, and when no
+    schedule entry covers the mass.
     """
 
     type_name = "weigh"
@@ -28,13 +30,18 @@ class Weigh(PoseMeasurement):
     tare_in = Input(dict, key="tare", param="tare", doc="from `tare`, at the same pose")
     weighed = Output(dict, key="target", doc="the object with mass_g and weight_class")
 
+    min_mass_g = Param(float, 12.0, unit="g", minimum=0.0, maximum=1000.0,
+                       doc="without a jaw sensor: below this nothing is held")  # fmt: skip
+
     def check(self) -> Status | None:
-        opening = self.jaw_opening()
-        if opening < self.min_opening:
-            return self.fail(
-                f"object dropped: the jaw closed fully (opening {opening:.2f}) before weighing",
-                self.target,
-            )
+        if has_jaw_sensor(self.context.description):
+            opening = self.jaw_opening()
+            if opening < self.min_opening:
+                return self.fail(
+                    f"object dropped: the jaw closed fully (opening {opening:.2f}) before weighing",
+                    self.target,
+                    code="object_dropped",
+                )
         tare_pose = np.asarray(self.tare_in["pose_rad"], dtype=float)
         if tare_pose.shape != (3,) or np.abs(tare_pose - self.pose_rad).max() > 1e-6:
             return self.fail(
@@ -55,6 +62,26 @@ class Weigh(PoseMeasurement):
             )  # fmt: skip
         except WeighingError as error:
             return self.fail(f"cannot weigh: {error}", target)
+        if not has_jaw_sensor(self.context.description):
+            samples = int(self.context.robot.settings["load_cell_samples"])
+            threshold_g = max(
+                self.min_mass_g,
+                min_held_mass_g(
+                    self.context.arm, self.context.description, q_rad, len(self.samples), samples
+                ),
+            )
+            if weight.mass_g < threshold_g:
+                self.context.robot.set_payload(0.0)
+                return self.fail(
+                    f"object dropped: nothing held at the weighing pose (weighed "
+                    f"{weight.mass_g:.0f} g, below {threshold_g:.0f} g)",
+                    target,
+                    code="object_dropped",
+                )
+        self.context.robot.set_payload(min(max(weight.mass_g, 0.0) / 1000.0, 1.5))
+        # Where it was weighed and the empty torques there: place checks against them that the
+        # object is still held on arrival (the torques go back to tare when it is dropped).
+        target["weighed_at"] = {"q_rad": q_rad.tolist(), "tare_nm": tare.tolist()}
         target["mass_g"] = round(weight.mass_g, 2)
         target["weight_class"] = weight.weight_class
         self.context.report.measured(

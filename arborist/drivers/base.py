@@ -347,9 +347,10 @@ class Robot(ABC):
         """qd as an array of 3 rad/s within each joint's feed-forward bound, or FeedForwardError
         naming the joint, the value and the bound (nothing is sent)."""
         velocity = joint_vector(qd, "qd")
-        inside = np.abs(velocity) <= self._qd_limit
+        # A planner at the speed limit lands on it give or take rounding: that is within bound.
+        inside = np.abs(velocity) <= self._qd_limit * (1.0 + 1e-6)
         if inside.all():
-            return velocity
+            return np.clip(velocity, -self._qd_limit, self._qd_limit)
         j = int(np.flatnonzero(~inside)[0])
         raise FeedForwardError(
             self.description.joints[j].name, j, float(velocity[j]), float(self._qd_limit[j])
