@@ -7,10 +7,12 @@ import math
 import struct
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from arborist.drivers.base import check_home_offsets
 from arborist.drivers.codec import CODEC, Codec
 from arborist.drivers.errors import (
     DeviceError,
@@ -20,8 +22,10 @@ from arborist.drivers.errors import (
     ProtocolSpecError,
 )
 from arborist.drivers.spec import find_spec, load_spec, parse_spec
+from arborist.robot import RobotDescription
 from arborist.yamlsource import load_yaml, parse_yaml
 
+ROBOT = RobotDescription.default()
 SPEC_PATH = Path(__file__).resolve().parents[1] / "firmware" / "protocol" / "protocol.yaml"
 VECTORS = SPEC_PATH.parent / "vectors.json"
 RAW = load_yaml(SPEC_PATH)[0]
@@ -215,7 +219,11 @@ def test_shared_vectors():
         well_formed = len(request) == CODEC.report_bytes
         server_id = struct.unpack_from("<I", request)[0] if well_formed else None
         reason = _error_reason(reply)
-        if reason in HOST_REFUSES:
+        if name == "error_out_of_range_calibration_absolute":
+            # The absolute mode's 0..ticks_per_rev range depends on the mode: the Robot checks it.
+            with pytest.raises(ValueError, match=r"home_offset_ticks\[1\].*not a raw encoder"):
+                check_home_offsets(np.array([fields[f"position[{j}]"] for j in range(3)]), ROBOT)
+        elif reason in HOST_REFUSES:
             with pytest.raises(FieldError) as refused:
                 CODEC.encode_request(server_id, _floats(fields), partial=True)
             with pytest.raises(DeviceRejected) as device:

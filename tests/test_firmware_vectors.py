@@ -1,7 +1,8 @@
 """The shared protocol vectors (firmware/protocol/vectors.json) through the simulator extension.
 
-Each vector runs on a fresh `arborist._firmware.Firmware(seed=0)`: its setup reports first, then
-the request, whose reply must match byte for byte. The named fields are checked against the bytes
+Each vector runs on a fresh `arborist._firmware.Firmware(seed=0)`: its encoder faults are injected
+(`faults`: [joint, kind, frames]), its setup reports sent, then the request, whose reply must match
+byte for byte. The named fields are checked against the bytes
 with a decoder built from the protocol spec, so the JSON's fields and bytes say the same thing.
 """
 
@@ -45,6 +46,8 @@ def same(a: float, b: float) -> bool:
 @pytest.mark.parametrize("vector", VECTORS, ids=[v["name"] for v in VECTORS])
 def test_vector_replays_byte_for_byte(vector: dict) -> None:
     fw = Firmware(seed=0)
+    for joint, kind, frames in vector.get("faults", []):
+        fw.inject_encoder_fault(joint, kind, frames)
     for setup in vector["setup"]:
         assert len(fw.exchange(bytes.fromhex(setup))) == 64
     reply = fw.exchange(bytes.fromhex(vector["request"]))

@@ -81,6 +81,19 @@ def polarity_mask(description: RobotDescription) -> int:
     return mask
 
 
+def check_home_offsets(offsets: np.ndarray, description: RobotDescription) -> np.ndarray:
+    """Absolute home offsets must be raw encoder readings, 0 <= ticks < ticks_per_rev (the
+    calibration server's absolute mode); ValueError naming the joint otherwise."""
+    ticks = description.encoder_ticks_per_rev
+    for j, value in enumerate(offsets):
+        if not (math.isfinite(value) and 0 <= value < ticks):
+            raise ValueError(
+                f"home_offset_ticks[{j}] ({description.joints[j].name}): {value} is not a raw "
+                f"encoder reading 0 <= ticks < {ticks}; nothing was sent"
+            )
+    return offsets
+
+
 def feedforward_limit_rad_s(description: RobotDescription, codec: Codec) -> np.ndarray:
     """Per joint, the largest velocity feed-forward the host sends (rad/s): the joint's
     max_velocity_rad_s, within the spec's bound on the setpoint's velocity slots."""
@@ -242,7 +255,9 @@ class Robot(ABC):
         """Set the home offsets directly (raw encoder ticks at which each joint reads zero, as
         `calibrate` returned them), e.g. from a robot description; the drives stay at stop until
         the next move. Returns the offsets now in force."""
-        offsets = joint_vector(home_offset_ticks, "home_offset_ticks")
+        offsets = check_home_offsets(
+            joint_vector(home_offset_ticks, "home_offset_ticks"), self.description
+        )
         self._ensure_open()
         self._log("restore_calibration", home_offset_ticks=_floats(offsets), store=bool(store))
         return self._calibration_request("absolute", offsets, bool(store))[0]

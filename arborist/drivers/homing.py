@@ -70,7 +70,7 @@ def average_pose(robot: Robot, duration_s: float = 0.5) -> tuple[np.ndarray, np.
     return stack.mean(axis=0), spread
 
 
-def _check_encoders(robot: Robot) -> None:
+def check_encoders(robot: Robot) -> None:
     status = robot.status()
     bad = [robot.description.joints[j].name for j, f in enumerate(status.encoder_fault) if f]
     if bad:
@@ -80,7 +80,8 @@ def _check_encoders(robot: Robot) -> None:
         )
 
 
-def _check_still(robot: Robot, spread_ticks: np.ndarray) -> None:
+def check_still(robot: Robot, spread_ticks: np.ndarray) -> None:
+    """CalibrationError naming the joint if the readings' spread shows the arm moving."""
     moving = np.flatnonzero(spread_ticks > STILL_TICKS)
     if moving.size:
         j = int(moving[0])
@@ -100,10 +101,10 @@ def calibrate_arm(
     the pose" unless `force` (a re-calibration after the magnets were moved). CalibrationError
     says what is wrong; DeviceError comes from the device.
     """
-    _check_encoders(robot)
+    check_encoders(robot)
     calibrated = robot.status().calibrated
     mean, spread = average_pose(robot, average_s)
-    _check_still(robot, spread)
+    check_still(robot, spread)
     if calibrated:
         off = np.abs(mean)
         worst = int(np.argmax(off))
@@ -121,15 +122,20 @@ def calibrate_arm(
     offsets = robot.calibrate(store=store, measured_rad=mean)
     robot.sleep(0.1)
     reading, spread_after = average_pose(robot, average_s)
-    worst = int(np.argmax(np.abs(reading)))
-    if abs(reading[worst]) > ZERO_TOLERANCE_RAD:
-        raise CalibrationError(
-            f"after calibration the pose reads {np.degrees(reading).round(2).tolist()} deg, not "
-            f"zero (joint {worst} off by {math.degrees(abs(reading[worst])):.2f} deg, tolerance "
-            f"{math.degrees(ZERO_TOLERANCE_RAD):g} deg): the arm moved, or the board did not "
-            "take the calibration"
-        )
+    check_zero(reading)
     return ArmCalibration(offsets, reading, np.maximum(spread, spread_after), True, store)
+
+
+def check_zero(reading_rad: np.ndarray) -> None:
+    """CalibrationError unless the pose reads zero (within ZERO_TOLERANCE_RAD) after calibration."""
+    worst = int(np.argmax(np.abs(reading_rad)))
+    if abs(reading_rad[worst]) > ZERO_TOLERANCE_RAD:
+        raise CalibrationError(
+            f"after calibration the pose reads {np.degrees(reading_rad).round(2).tolist()} deg, "
+            f"not zero (joint {worst} off by {math.degrees(abs(reading_rad[worst])):.2f} deg, "
+            f"tolerance {math.degrees(ZERO_TOLERANCE_RAD):g} deg): the arm moved, or the board "
+            "did not take the calibration"
+        )
 
 
 def ensure_calibrated(

@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from arborist.drivers.errors import DeviceDisconnected, DeviceNotFound
+from arborist.drivers.errors import DeviceDisconnected, DeviceNotFound, DeviceTimeout
 from arborist.drivers.state import load_sim_flash, save_sim_flash
 
 CALIBRATION_ID = 35
@@ -107,6 +107,8 @@ class SimTransport:
         if self._closed:
             raise DeviceDisconnected("the simulated board is closed")
         reply = bytes(self.firmware.exchange(report))
+        if not reply:  # a silent board (the simulator's `silent` fault) answers nothing
+            raise DeviceTimeout("the simulated board did not answer (it is silent)")
         if report[:4] == CALIBRATION_ID.to_bytes(4, "little"):
             self.save_flash()
         return reply
