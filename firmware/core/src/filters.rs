@@ -1,5 +1,6 @@
-//! Small signal blocks the control loop uses: velocity from encoder ticks, load-cell averaging,
-//! and the gripper servo's travel ramp.
+//! Small signal blocks: tick wrapping, load-cell averaging, and a servo's travel ramp (the
+//! simulator's gripper jaw; the board has no jaw sensor). The joint speed estimate is in
+//! [`crate::velocity`].
 
 use crate::params::JOINTS;
 
@@ -16,40 +17,6 @@ pub fn wrap_ticks(delta: f32, ticks_per_rev: f32) -> f32 {
         wrapped
     };
     wrapped - half
-}
-
-/// Joint speed from successive raw encoder readings at the control rate, low-pass filtered
-/// (first order, time constant `TAU_S`) because one tick per 1 ms step is 1000 ticks/s.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct VelocityFilter {
-    last_raw_ticks: f32,
-    velocity_ticks_s: f32,
-}
-
-impl VelocityFilter {
-    /// Filter time constant, s.
-    pub const TAU_S: f32 = 0.004;
-
-    pub fn new(raw_ticks: f32) -> Self {
-        VelocityFilter {
-            last_raw_ticks: raw_ticks,
-            velocity_ticks_s: 0.0,
-        }
-    }
-
-    /// Feed one reading taken `dt_s` after the previous one; returns the speed, ticks/s.
-    pub fn update(&mut self, raw_ticks: f32, ticks_per_rev: f32, dt_s: f32) -> f32 {
-        let delta = wrap_ticks(raw_ticks - self.last_raw_ticks, ticks_per_rev);
-        self.last_raw_ticks = raw_ticks;
-        let alpha = dt_s / (Self::TAU_S + dt_s);
-        self.velocity_ticks_s += alpha * (delta / dt_s - self.velocity_ticks_s);
-        self.velocity_ticks_s
-    }
-
-    /// The current estimate, ticks/s.
-    pub fn velocity_ticks_s(&self) -> f32 {
-        self.velocity_ticks_s
-    }
 }
 
 /// The last `MAX_LOAD_CELL_SAMPLES` load-cell samples of each joint, sampled once per control
@@ -176,17 +143,6 @@ mod tests {
             prop_assert!((mean[0] - expected).abs() < 1e-2);
             prop_assert!((mean[2] + expected).abs() < 1e-2);
         }
-    }
-
-    #[test]
-    fn velocity_converges_to_constant_speed() {
-        let mut f = VelocityFilter::new(4090.0);
-        let mut raw = 4090.0;
-        for _ in 0..100 {
-            raw = (raw + 2.0) % 4096.0; // 2000 ticks/s, wrapping past 4096
-            f.update(raw, 4096.0, 0.001);
-        }
-        assert!((f.velocity_ticks_s() - 2000.0).abs() < 1.0);
     }
 
     #[test]

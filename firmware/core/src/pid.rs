@@ -1,8 +1,8 @@
-//! One joint's PID on joint angle (rad) producing a motor torque (N·m): derivative on
-//! measurement (no kick on a setpoint step), anti-windup by conditional integration (the integral
-//! only grows near the target and never while it would push further into saturation), and output
-//! saturation at the joint's torque limit, with an optional feed-forward torque added inside
-//! the saturation.
+//! One joint's PID on joint angle (rad) producing a servo command u (-1 full reverse .. +1 full
+//! forward; gains kp 1/rad, ki 1/(rad·s), kd s/rad): derivative on measurement (no kick on a
+//! setpoint step), anti-windup by conditional integration (the integral only grows near the
+//! target and never while it would push further into saturation), and output saturation at the
+//! servo's clamp, with a feed-forward command (gravity, velocity) added inside the saturation.
 
 use crate::params::Gains;
 
@@ -21,17 +21,19 @@ pub struct PidInput {
     pub setpoint_velocity_rad_s: f32,
     pub position_rad: f32,
     pub velocity_rad_s: f32,
-    /// Added to the PID output before saturation (gravity compensation), N·m.
-    pub feedforward_nm: f32,
-    /// Saturation, N·m (> 0).
-    pub limit_nm: f32,
+    /// Added to the PID output before saturation (gravity and velocity feed-forward), servo
+    /// command units.
+    pub feedforward: f32,
+    /// Saturation, servo command units (> 0; 1 at the clamp).
+    pub limit: f32,
     pub dt_s: f32,
 }
 
 /// The output of one control step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PidOutput {
-    pub torque_nm: f32,
+    /// Servo command, -limit..limit.
+    pub command: f32,
     /// The unsaturated output exceeded the limit.
     pub saturated: bool,
 }
@@ -57,24 +59,24 @@ impl Pid {
         let error = input.setpoint_rad - input.position_rad;
         let base = gains.kp * error
             + gains.kd * (input.setpoint_velocity_rad_s - input.velocity_rad_s)
-            + input.feedforward_nm;
+            + input.feedforward;
         let candidate = self.integral_rad_s + error * input.dt_s;
         let unsaturated = base + gains.ki * candidate;
         // Integrate only while that does not push further into saturation.
-        let winding = (libm::fabsf(unsaturated) > input.limit_nm && unsaturated * error > 0.0)
+        let winding = (libm::fabsf(unsaturated) > input.limit && unsaturated * error > 0.0)
             || libm::fabsf(error) > INTEGRATION_BAND_RAD;
         if gains.ki > 0.0 && !winding {
-            // The integral alone never needs to exceed the full torque range.
-            let bound = input.limit_nm / gains.ki;
+            // The integral alone never needs to exceed the full command range.
+            let bound = input.limit / gains.ki;
             self.integral_rad_s = candidate.clamp(-bound, bound);
         } else if gains.ki <= 0.0 {
             self.integral_rad_s = 0.0;
         }
         let raw = base + gains.ki * self.integral_rad_s;
-        let torque_nm = raw.clamp(-input.limit_nm, input.limit_nm);
+        let command = raw.clamp(-input.limit, input.limit);
         PidOutput {
-            torque_nm,
-            saturated: libm::fabsf(raw) > input.limit_nm,
+            command,
+            saturated: libm::fabsf(raw) > input.limit,
         }
     }
 }
@@ -90,8 +92,8 @@ mod tests {
             setpoint_velocity_rad_s: 0.0,
             position_rad: position,
             velocity_rad_s: 0.0,
-            feedforward_nm: 0.0,
-            limit_nm: 2.0,
+            feedforward: 0.0,
+            limit: 1.0,
             dt_s: 0.001,
         }
     }
@@ -107,8 +109,8 @@ mod tests {
                 let mut i = input(sp, q);
                 i.velocity_rad_s = qd;
                 let out = pid.update(&gains, &i);
-                prop_assert!(out.torque_nm.abs() <= 2.0);
-                prop_assert!((ki * pid.integral_rad_s()).abs() <= 2.0 + 1e-3);
+                prop_assert!(out.command.abs() <= 1.0);
+                prop_assert!((ki * pid.integral_rad_s()).abs() <= 1.0 + 1e-3);
             }
         }
     }
@@ -121,12 +123,12 @@ mod tests {
             kd: 1.0,
         };
         let mut pid = Pid::default();
-        assert_eq!(pid.update(&gains, &input(0.0, 0.0)).torque_nm, 0.0);
+        assert_eq!(pid.update(&gains, &input(0.0, 0.0)).command, 0.0);
         // A setpoint step gives no derivative kick.
-        assert_eq!(pid.update(&gains, &input(1.0, 0.0)).torque_nm, 0.0);
+        assert_eq!(pid.update(&gains, &input(1.0, 0.0)).command, 0.0);
         let mut moving = input(1.0, 0.0);
         moving.velocity_rad_s = 0.5;
-        assert!((pid.update(&gains, &moving).torque_nm + 0.5).abs() < 1e-6);
+        assert!((pid.update(&gains, &moving).command + 0.5).abs() < 1e-6);
     }
 
     #[test]
@@ -145,25 +147,25 @@ mod tests {
         assert_eq!(pid.integral_rad_s(), 0.0);
         // Once at the setpoint, the output is not stuck at the limit.
         let out = pid.update(&gains, &input(1.0, 1.0));
-        assert!(out.torque_nm.abs() < 1e-6);
+        assert!(out.command.abs() < 1e-6);
     }
 
     #[test]
     fn integral_removes_steady_error_against_a_constant_load() {
-        // A stiff spring-free plant: integral must build up the torque to hold a load.
+        // A stiff spring-free plant: the integral must build up the command to hold a load.
         let gains = Gains {
-            kp: 5.0,
-            ki: 20.0,
+            kp: 2.0,
+            ki: 10.0,
             kd: 0.0,
         };
         let mut pid = Pid::default();
         let mut out = 0.0;
         for _ in 0..20_000 {
-            out = pid.update(&gains, &input(0.1, 0.09)).torque_nm;
-            if out > 1.0 {
+            out = pid.update(&gains, &input(0.1, 0.09)).command;
+            if out > 0.5 {
                 break;
             }
         }
-        assert!(out > 1.0, "the integral built up to hold the load");
+        assert!(out > 0.5, "the integral built up to hold the load");
     }
 }
