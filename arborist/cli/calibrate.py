@@ -338,7 +338,7 @@ def run_load_cells(args: argparse.Namespace) -> int:
     names = [j.name for j in robot.description.joints]
     print(f"{'joint':10} {'offset counts':>18} {'scale N·m/count':>26} {'noise counts':>13}")
     for name, fit in zip(names, fits, strict=True):
-        scale = (f"{fit.scale_nm_per_count:.5f} ± {fit.scale_sigma_nm_per_count:.5f}"
+        scale = (f"{fit.scale_nm_per_count:.6f} ± {fit.scale_sigma_nm_per_count:.1e}"
                  if fit.scaled else f"{fit.scale_nm_per_count:.5f} (kept)")  # fmt: skip
         print(f"{name:10} {fit.offset_counts:9.1f} ± {fit.offset_sigma_counts:6.2f} "
               f"{scale:>26} {fit.noise_counts:13.2f}")  # fmt: skip

@@ -38,15 +38,17 @@ def sim_fault(text: str) -> tuple[str, int | None]:
     return kind, int(joint)
 
 
-def sim_options(faults: list[tuple[str, int | None]]) -> dict[str, Any]:
-    """The simulator's Firmware options for a list of --sim-fault values."""
+def sim_options(faults: list[tuple[str, int | None]], description: Any) -> dict[str, Any]:
+    """The simulator's Firmware options for a list of --sim-fault values (a noisy joint's
+    neighbours keep the description's noise)."""
     options: dict[str, Any] = {}
     for kind, joint in faults:
         name = SIM_FAULTS[kind]
         if kind == "silent":
             options[name] = True
         elif kind == "noisy":
-            counts = options.setdefault(name, [None, None, None])
+            healthy = [j.load_cell.noise_counts for j in description.joints]
+            counts = options.setdefault(name, healthy)
             counts[joint] = NOISY_COUNTS
         else:
             options.setdefault(name, []).append(joint)
@@ -76,13 +78,15 @@ def add_device_arguments(parser: argparse.ArgumentParser, *, robot_help: str = "
 def connect_from_args(args: argparse.Namespace, robot: Any = None, **options: Any) -> Any:
     """connect() with the device options of `add_device_arguments` (robot: overrides --robot)."""
     from arborist.drivers import connect, split_kind
+    from arborist.robot import load_robot
 
     kind, _ = split_kind(args.device)
     description = robot if robot is not None else args.robot
     if kind == "sim":
         options.setdefault("arm_seed", args.arm_seed)
         if args.sim_fault:
-            options["sim_options"] = sim_options(args.sim_fault)
+            loaded = load_robot(description) if description is not None else load_robot()
+            options["sim_options"] = sim_options(args.sim_fault, loaded)
     elif args.sim_fault:
         raise ValueError("--sim-fault applies to --device sim only")
     if kind == "hid" and getattr(args, "path", None):

@@ -149,7 +149,7 @@ def write_fields(
         raise DescriptionFileError(f"{path}: not valid YAML: {error}") from None
     if new == text:
         return load_user_copy(path)
-    partial = path.with_name(path.name + ".partial")
+    partial = path.absolute().with_name(f".{path.stem}.partial.yaml")
     partial.write_text(new, encoding="utf-8")
     try:
         load_user_copy(partial)

@@ -144,20 +144,21 @@ def ensure_calibrated(
     """What a run does about the arm's calibration before its tree starts; returns what it did
     ("calibrated", "homed at power-up", "allowed uncalibrated").
 
-    A calibrated arm passes. A real board (hid) that is not calibrated raises NotCalibrated,
-    before anything moves, unless `allow_uncalibrated` (a mission that homes with the node
-    `calibrate` itself). A simulated or mock arm is homed at its power-up pose (the calibration
-    pose) and stored, exactly as `arborist calibrate arm` would, after a `warn`ing.
+    A calibrated arm passes. With `allow_uncalibrated` an uncalibrated one is left so (a mission
+    that homes with the node `calibrate` itself), with a `warn`ing. Otherwise a real board (hid)
+    raises NotCalibrated, before anything moves, and a simulated or mock arm is homed at its
+    power-up pose (the calibration pose) and stored, exactly as `arborist calibrate arm` would,
+    after a `warn`ing.
     """
     if robot.status().calibrated:
         return "calibrated"
+    if allow_uncalibrated:
+        warn(
+            "the arm is not calibrated (--allow-uncalibrated): its drives stay at stop until "
+            "the mission calibrates it (node `calibrate`)"
+        )
+        return "allowed uncalibrated"
     if robot.kind == "hid":
-        if allow_uncalibrated:
-            warn(
-                "the arm is not calibrated (--allow-uncalibrated): its drives stay at stop until "
-                "the mission calibrates it (node `calibrate`)"
-            )
-            return "allowed uncalibrated"
         raise NotCalibrated(
             f"the arm (serial {robot.serial or 'unknown'}) is not calibrated, so nothing was "
             "moved: put it in the calibration pose and run `arborist calibrate arm --device hid "
