@@ -1,12 +1,15 @@
-"""The simulator extension `arborist._firmware`: the firmware core driving the arm's plant model.
+"""The simulator extension `arborist._firmware`: the firmware core on an emulated board and arm.
 
-Reports are built from the protocol spec (firmware/protocol/protocol.yaml) and the joint limits
-and load-cell calibration from the robot description, so no number here is a second copy.
+The simulated arm powers up uncalibrated at the calibration pose (DH zero) with its magnets at
+random angles (per `arm_seed`); it is homed and enabled here as a host does. Reports are built
+from the protocol spec (firmware/protocol/protocol.yaml) and the joint limits and load-cell
+calibration from the robot description, so no number here is a second copy.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 import struct
 from pathlib import Path
 
@@ -40,8 +43,47 @@ def decode(reply: bytes) -> tuple[int, list[float]]:
     return server_id, slots
 
 
-def setpoint_rad(q_rad: list[float]) -> bytes:
-    return report("setpoint", {3 * j: q * TICKS_PER_RAD for j, q in enumerate(q_rad)})
+def field(server: str, direction: str, name: str) -> int:
+    """The slot of a named field (a joint field's base) in the spec."""
+    for f in SPEC["servers"][server][direction]:
+        if f["name"] in (name, f"{name}[j]"):
+            return f.get("slot", f.get("base"))
+    raise KeyError(name)
+
+
+ENABLE = field("setpoint", "request", "enable")
+FLAGS_SLOT = field("status", "reply", "flags")
+GRIPPER_COMMAND = field("status", "reply", "gripper_command")
+
+
+def setpoint_rad(q_rad: list[float], enable: bool = True) -> bytes:
+    slots = {3 * j: q * TICKS_PER_RAD for j, q in enumerate(q_rad)}
+    slots[ENABLE] = 1.0 if enable else 0.0
+    return report("setpoint", slots)
+
+
+def flags(fw: Firmware) -> int:
+    return int(status(fw)[FLAGS_SLOT])
+
+
+def positions(fw: Firmware) -> list[float]:
+    slots = status(fw)
+    return [slots[0], slots[3], slots[6]]
+
+
+def home(fw: Firmware, store: bool = False) -> list[float]:
+    """Calibrate at the present pose as `calibrate arm` does: it then reads zero. Returns the
+    home offsets the board replied."""
+    fw.step(5)
+    here = positions(fw)
+    mode = SPEC["servers"]["calibration"]["request"][1]["values"]["relative"]
+    server_id, slots = decode(
+        fw.exchange(report("calibration", {0: here[0], 1: here[1], 2: here[2], 3: mode,
+                                           4: 1.0 if store else 0.0}))
+    )  # fmt: skip
+    assert server_id == SERVERS["calibration"], slots
+    assert flags(fw) & FLAGS["calibrated"]
+    return slots[:3]
 
 
 def status(fw: Firmware) -> list[float]:
@@ -57,13 +99,24 @@ def move(fw: Firmware, q_rad: list[float], ms: int) -> None:
         fw.step(50)
 
 
-def test_power_up_reads_the_home_pose() -> None:
+def test_power_up_at_the_calibration_pose_uncalibrated_and_at_stop() -> None:
     fw = Firmware()
-    slots = status(fw)
-    home_ticks = [q * TICKS_PER_RAD for q in ROBOT.home_rad]
-    assert [slots[0], slots[3], slots[6]] == pytest.approx(home_ticks, abs=0.5)
-    assert fw.true_state()["q_rad"] == pytest.approx(list(ROBOT.home_rad))
+    assert fw.true_state()["q_rad"] == [0.0, 0.0, 0.0]  # DH zero: where a team homes the arm
     assert fw.time_ms == 0 and fw.payload_kg == 0.0
+    assert not flags(fw) & (FLAGS["calibrated"] | FLAGS["enabled"])
+    fw.step(300)
+    assert fw.true_state()["q_rad"] == [0.0, 0.0, 0.0], "drives at stop, friction holds the arm"
+    server_id, slots = decode(fw.exchange(setpoint_rad([0.2, 0.3, 0.0])))
+    assert server_id == 99 and slots[1] == REASONS["not_calibrated"]
+
+
+def test_each_simulated_arm_has_its_magnets_and_serial() -> None:
+    raw = {seed: positions(Firmware(arm_seed=seed)) for seed in (0, 1)}
+    assert positions(Firmware(arm_seed=0, seed=9)) == raw[0], "the same arm, another run"
+    assert raw[0] != raw[1] and raw[0] != [0.0, 0.0, 0.0]
+    assert Firmware(arm_seed=4).serial == Firmware(arm_seed=4, seed=1).serial
+    assert Firmware(arm_seed=4).serial != Firmware(arm_seed=5).serial
+    assert Firmware().serial.startswith("SIM-") and len(Firmware().serial) == 12
 
 
 def test_wrong_length_gets_the_bad_length_error_reply() -> None:
@@ -86,17 +139,17 @@ def test_step_advances_simulated_time() -> None:
         fw.step(-1)
 
 
-def test_the_arm_reaches_a_commanded_pose() -> None:
-    fw = Firmware()
+def test_a_homed_arm_reaches_a_commanded_pose() -> None:
+    fw = Firmware(arm_seed=3)
+    home(fw)
+    assert positions(fw) == [0.0, 0.0, 0.0]
     target = [0.4, 1.1, 0.3]
     move(fw, target, 800)
     state = fw.true_state()
     assert state["q_rad"] == pytest.approx(target, abs=0.01)
     assert state["qd_rad_s"] == pytest.approx([0, 0, 0], abs=0.05)
-    measured = status(fw)
-    assert [measured[0], measured[3], measured[6]] == pytest.approx(
-        [q * TICKS_PER_RAD for q in target], abs=7
-    )
+    assert positions(fw) == pytest.approx([q * TICKS_PER_RAD for q in target], abs=7)
+    assert flags(fw) & FLAGS["enabled"]
 
 
 def test_same_seed_same_run_other_seed_other_noise() -> None:
@@ -117,6 +170,7 @@ def test_load_cells_weigh_the_payload() -> None:
     empty, loaded = Firmware(seed=1), Firmware(seed=2)
     loaded.set_payload(0.2)
     for fw in (empty, loaded):
+        home(fw)
         move(fw, list(ROBOT.home_rad), 1000)
     shoulder, elbow = ROBOT.joints[1], ROBOT.joints[2]
     q2, q3 = ROBOT.home_rad[1], ROBOT.home_rad[2]
@@ -130,6 +184,30 @@ def test_load_cells_weigh_the_payload() -> None:
     assert loaded.payload_kg == 0.2
 
 
+def test_the_load_cells_read_the_teams_offsets_and_the_noise_can_be_raised() -> None:
+    def spread(fw: Firmware) -> float:
+        readings = []
+        for _ in range(200):
+            fw.step(1)
+            readings.append(status(fw)[5])
+        return statistics.pstdev(readings)
+
+    quiet, noisy = Firmware(), Firmware(load_cell_noise_counts=60.0)
+    rest = status(quiet)[2::3][:3]
+    gravity_counts = rest[1] - ROBOT.joints[1].load_cell.offset_counts
+    assert rest[0] == ROBOT.joints[0].load_cell.offset_counts  # no gravity on the base
+    # The shoulder at the calibration pose holds the links: about 0.56 N·m.
+    assert gravity_counts * ROBOT.joints[1].load_cell.scale_nm_per_count == pytest.approx(
+        0.56, abs=0.02
+    )
+    assert spread(noisy) > 4 * spread(quiet)
+    quiet.set_load_cell_noise_counts([0.0, 0.0, 0.0])
+    assert spread(quiet) < 0.5
+    for bad in (-1.0, [1.0, float("nan"), 1.0], "loud"):
+        with pytest.raises(ValueError, match="load_cell_noise_counts"):
+            Firmware(load_cell_noise_counts=bad)
+
+
 def test_bad_payload_is_refused_and_changes_nothing() -> None:
     fw = Firmware()
     fw.set_payload(0.1)
@@ -141,36 +219,122 @@ def test_bad_payload_is_refused_and_changes_nothing() -> None:
 
 def test_watchdog_holds_a_silent_arm_and_a_setpoint_releases_it() -> None:
     fw = Firmware()
+    home(fw)
     fw.exchange(setpoint_rad([0.5, 0.8, 0.0]))
     fw.step(ROBOT.firmware.watchdog_ms - 20)
-    assert not int(status(fw)[9]) & FLAGS["watchdog_hold"]
+    assert not flags(fw) & FLAGS["watchdog_hold"]
     fw.step(ROBOT.firmware.watchdog_ms + 20)  # silence: the status above fed it once
     held = fw.true_state()["q_rad"]
-    assert int(status(fw)[9]) & FLAGS["watchdog_hold"]
+    assert flags(fw) & FLAGS["watchdog_hold"]
     fw.step(300)
     assert fw.true_state()["q_rad"] == pytest.approx(held, abs=0.02)
     fw.exchange(setpoint_rad([0.5, 0.8, 0.0]))
-    assert not int(status(fw)[9]) & FLAGS["watchdog_hold"]
+    assert not flags(fw) & FLAGS["watchdog_hold"]
 
 
-def test_gripper_travels_in_its_travel_time() -> None:
+def test_a_silent_board_answers_nothing_and_its_watchdog_holds_the_arm() -> None:
+    fw = Firmware()
+    home(fw)
+    move(fw, [0.3, 0.6, 0.2], 600)
+    fw.silent = True
+    assert fw.exchange(setpoint_rad([-0.5, 0.2, 0.0])) == b""  # lost: the arm does not go
+    fw.step(ROBOT.firmware.watchdog_ms + 300)
+    assert fw.true_state()["q_rad"] == pytest.approx([0.3, 0.6, 0.2], abs=0.02)
+    fw.silent = False
+    assert flags(fw) & FLAGS["watchdog_hold"]
+    assert Firmware(silent=True).exchange(report("status")) == b""
+
+
+def test_the_gripper_travels_and_the_board_reports_only_its_command() -> None:
     fw = Firmware()
     close = SPEC["servers"]["gripper"]["request"][0]["values"]["close"]
     _, reply = decode(fw.exchange(report("gripper", {0: close})))
-    assert reply[:2] == [close, 1.0]
-    travel_ms = int(ROBOT.gripper.travel_time_s * 1000)
-    fw.step(travel_ms // 2)
-    assert fw.true_state()["gripper_opening"] == pytest.approx(0.5, abs=0.01)
-    assert int(status(fw)[9]) & FLAGS["gripper_moving"]
-    fw.step(travel_ms // 2 + 5)
+    assert reply[0] == close and reply[1:] == [0.0] * 14  # the command, no opening
+    fw.set_gripper_obstruction(0.6)
+    fw.step(int(ROBOT.gripper.travel_time_s * 1000) + 50)
+    assert fw.true_state()["gripper_opening"] == pytest.approx(0.6)  # the world knows
+    assert status(fw)[GRIPPER_COMMAND] == 0.0  # the board only knows what it commanded
+    fw.set_gripper_obstruction(0.0)
+    fw.step(int(ROBOT.gripper.travel_time_s * 1000) + 50)
     assert fw.true_state()["gripper_opening"] == 0.0
-    assert not int(status(fw)[9]) & FLAGS["gripper_moving"]
+    assert status(fw)[GRIPPER_COMMAND] == 0.0
+
+
+def test_the_calibration_survives_in_flash() -> None:
+    fw = Firmware(arm_seed=7)
+    assert fw.flash() == b"\xff" * 32  # a new board: erased
+    offsets = home(fw, store=True)
+    kept = fw.flash()
+    assert kept != b"\xff" * 32
+    again = Firmware(arm_seed=7, seed=3, flash=kept)
+    assert flags(again) & FLAGS["calibrated"]
+    assert positions(again) == pytest.approx([0.0, 0.0, 0.0], abs=0.5)
+    _, slots = decode(again.exchange(report("calibration", {3: 0.0})))
+    assert slots[:3] == pytest.approx(offsets)
+    with pytest.raises(ValueError, match="32 bytes"):
+        Firmware(flash=b"\x00" * 5)
+
+
+def test_a_reversed_motor_turns_its_joint_the_other_way() -> None:
+    def drift(**options) -> float:
+        fw = Firmware(**options)
+        home(fw)
+        fw.exchange(setpoint_rad([0.3, 0.0, 0.0]))
+        fw.step(60)
+        return fw.true_state()["q_rad"][0]
+
+    assert drift() > 0.02
+    assert drift(reversed_motor=[0]) < -0.02
+    with pytest.raises(ValueError, match="reversed_motor: joints are 0, 1 or 2"):
+        Firmware(reversed_motor=[3])
+
+
+def test_a_reversed_encoder_counts_the_other_way() -> None:
+    fw = Firmware(reversed_encoder=[2])
+    home(fw)
+    fw.exchange(setpoint_rad([0.0, 0.0, 0.3]))
+    fw.step(30)
+    assert fw.true_state()["q_rad"][2] > 0.01  # the motor turns the elbow up ...
+    assert positions(fw)[2] < -5  # ... and its encoder, mounted the other way, counts down
+
+
+def test_injected_encoder_faults_set_the_flag_and_move_nothing() -> None:
+    fw = Firmware()
+    home(fw)
+    move(fw, [0.2, 0.4, 0.1], 600)
+    before = fw.true_state()["q_rad"]
+    fw.inject_encoder_fault(1, "parity", 50)
+    fw.step(5)
+    assert flags(fw) & FLAGS["encoder_fault[1]"]
+    fw.step(45)
+    assert fw.true_state()["q_rad"] == pytest.approx(before, abs=0.01)
+    for kind in ("alarm_high", "alarm_low", "error_flag", "bus"):
+        fw.inject_encoder_fault(0, kind, 3)
+        fw.step(2)
+        assert flags(fw) & FLAGS["encoder_fault[0]"], kind
+        fw.step(5)
+    with pytest.raises(ValueError, match="encoder fault kind"):
+        fw.inject_encoder_fault(0, "smoke", 1)
+    with pytest.raises(ValueError, match="joint"):
+        fw.inject_encoder_fault(3, "parity", 1)
+
+
+def test_a_stuck_encoder_reads_the_same_while_the_joint_moves() -> None:
+    fw = Firmware(stuck_encoder=[0])
+    home(fw)
+    fw.exchange(setpoint_rad([0.3, 0.0, 0.0]))
+    fw.step(40)
+    assert positions(fw)[0] == 0.0
+    assert fw.true_state()["q_rad"][0] != 0.0  # the joint moved, its encoder did not tell
 
 
 def test_a_users_description_sets_limits_and_plant() -> None:
     wide = ROBOT_YAML.replace("limits_deg: [-90.0, 90.0]", "limits_deg: [-120.0, 120.0]")
+    wide = wide.replace("end_stops_deg: [-95.0, 95.0]", "end_stops_deg: [-125.0, 125.0]")
     beyond_default = 100 / 180 * math.pi
     fw_default, fw_wide = Firmware(), Firmware(robot_yaml=wide)
+    for fw in (fw_default, fw_wide):
+        home(fw)
     server_id, slots = decode(fw_default.exchange(setpoint_rad([beyond_default, 0.8, 0.0])))
     assert server_id == 99 and slots[1] == REASONS["out_of_limits"] and slots[2] == 0
     server_id, _ = decode(fw_wide.exchange(setpoint_rad([beyond_default, 0.8, 0.0])))
@@ -200,10 +364,9 @@ def test_any_bytes_get_a_reply_and_rejections_change_nothing(data: bytes, warmup
 
 
 def test_robot_yaml_may_also_name_a_file(tmp_path: Path) -> None:
-    wide = tmp_path / "wide.yaml"
-    wide.write_text(ROBOT_YAML.replace("limits_deg: [-90.0, 90.0]", "limits_deg: [-120.0, 120.0]"))
-    server_id, _ = decode(Firmware(robot_yaml=str(wide)).exchange(setpoint_rad([1.8, 0.8, 0.0])))
-    assert server_id == SERVERS["setpoint"]
+    named = tmp_path / "named.yaml"
+    named.write_text(ROBOT_YAML.replace("name: rbe3001", "name: my_arm"))
+    assert len(Firmware(robot_yaml=str(named)).exchange(report("status"))) == 64
     with pytest.raises(ValueError, match=r"cannot read .*missing\.yaml"):
         Firmware(robot_yaml=str(tmp_path / "missing.yaml"))
 

@@ -80,9 +80,12 @@ joints:
     # offset: team; scale 1/178.5 N·m per count: the teams' (course) constant; noise: assumed
     # from team reports (heavy/light differences of a few counts).
     load_cell: {offset_counts: 2285.0, scale_nm_per_count: 0.0056022, noise_counts: 2.0}
-    # Tuned on the simulator (firmware/sim/tests/step_response.rs): a 0.5 rad step settles within
-    # 0.01 rad in about 0.25 s, overshoot under 0.01 rad, with or without a 0.2 kg payload.
-    gains: {kp: 60.0, ki: 100.0, kd: 3.0}
+    # PID gains on the joint angle giving the servo command u (-1..1): kp 1/rad, ki 1/(rad·s),
+    # kd s/rad. Tuned on the simulator by the manual procedure (firmware/sim/tests/
+    # step_response.rs): kp alone = 16 overshoots a 0.1 rad step by ~15 %; with ki 20, kd 0.2
+    # a 0.5 rad step settles within 0.01 rad in 0.2-0.4 s, overshoot under 2 %, with or without
+    # a 0.2 kg payload. Gains differ per arm (teams' course gains ~ kp 1.6-16 /rad): tune yours.
+    gains: {kp: 16.0, ki: 20.0, kd: 0.2}
   - name: shoulder
     dh: {theta_offset_deg: 0.0, d_m: 0.0, a_m: 0.175, alpha_deg: 0.0}
     limits_deg: [-15.0, 135.0]      # course
@@ -104,7 +107,7 @@ joints:
     coulomb_friction_nm: 0.6
     # offset: team; scale: course constant; noise: assumed (the noisiest joint in team reports)
     load_cell: {offset_counts: 1640.0, scale_nm_per_count: 0.0056022, noise_counts: 3.0}
-    gains: {kp: 60.0, ki: 100.0, kd: 3.0}
+    gains: {kp: 16.0, ki: 20.0, kd: 0.2}   # tuned on the simulator, as the base
   - name: elbow
     dh: {theta_offset_deg: -90.0, d_m: 0.0, a_m: 0.16928, alpha_deg: 0.0}
     limits_deg: [-75.0, 130.0]      # course upper; lower 15 deg clear of folded (see above)
@@ -124,7 +127,7 @@ joints:
     coulomb_friction_nm: 0.6        # assumed
     # offset: team; scale: course constant; noise: assumed
     load_cell: {offset_counts: 2330.0, scale_nm_per_count: 0.0056022, noise_counts: 2.0}
-    gains: {kp: 40.0, ki: 60.0, kd: 2.0}
+    gains: {kp: 16.0, ki: 20.0, kd: 0.2}   # tuned on the simulator, as the base
 
 # A safe pose above the table, where missions start and end (not the calibration pose).
 home_deg: [0.0, 45.0, 0.0]

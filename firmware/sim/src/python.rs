@@ -1,30 +1,103 @@
 //! The Python class `arborist._firmware.Firmware`.
 
+use crate::board::ArmBuild;
+use crate::flash::FlashPage;
 use crate::sim;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyBytes, PyDict};
 
-/// The firmware core driving a simulated arm. Deterministic for a seed.
+/// The firmware core driving a simulated arm. Deterministic for a seed and an arm_seed.
 #[pyclass(name = "Firmware", module = "arborist._firmware")]
 struct PyFirmware {
     sim: sim::Simulator,
     seed: u64,
+    arm_seed: u64,
+}
+
+/// The joints named in an option such as `reversed_motor=[0, 2]`, as a mask.
+fn joint_mask(option: &str, joints: Vec<i64>) -> PyResult<[bool; 3]> {
+    let mut mask = [false; 3];
+    for j in joints {
+        let k = usize::try_from(j).ok().filter(|k| *k < 3).ok_or_else(|| {
+            PyValueError::new_err(format!("{option}: joints are 0, 1 or 2, got {j}"))
+        })?;
+        mask[k] = true;
+    }
+    Ok(mask)
+}
+
+/// One noise value for every joint, or three.
+fn noise_counts(value: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
+    let noise = if let Ok(x) = value.extract::<f64>() {
+        [x; 3]
+    } else if let Ok(v) = value.extract::<[f64; 3]>() {
+        v
+    } else {
+        return Err(PyValueError::new_err(
+            "load_cell_noise_counts: expected a number or 3 numbers (counts)",
+        ));
+    };
+    sim::check_noise(&noise).map_err(PyValueError::new_err)?;
+    Ok(noise)
 }
 
 #[pymethods]
 impl PyFirmware {
     /// `robot_yaml`: the text of a robot description file (a path to one is accepted too);
-    /// default: the built-in RBE 3001.
+    /// default: the built-in RBE 3001. `seed` drives the noise of this run; `arm_seed` picks the
+    /// physical arm (its magnets' angles and serial number), so a calibration stays valid for
+    /// the same arm_seed. `flash`: the bytes `flash()` returned (a board that kept its flash).
+    /// `reversed_motor` / `reversed_encoder`: joints wired opposite to the description;
+    /// `stuck_encoder`: joints whose encoder never changes; `load_cell_noise_counts`: one or
+    /// three noise levels instead of the description's; `silent`: the board never answers.
     #[new]
-    #[pyo3(signature = (seed = 0, robot_yaml = None))]
-    fn new(seed: u64, robot_yaml: Option<&str>) -> PyResult<Self> {
-        let sim = sim::Simulator::new(seed, robot_yaml).map_err(|e| PyValueError::new_err(e.0))?;
-        Ok(PyFirmware { sim, seed })
+    #[pyo3(signature = (
+        seed = 0, robot_yaml = None, *, arm_seed = 0, flash = None, reversed_motor = vec![],
+        reversed_encoder = vec![], stuck_encoder = vec![], load_cell_noise_counts = None,
+        silent = false
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        seed: u64,
+        robot_yaml: Option<&str>,
+        arm_seed: u64,
+        flash: Option<Vec<u8>>,
+        reversed_motor: Vec<i64>,
+        reversed_encoder: Vec<i64>,
+        stuck_encoder: Vec<i64>,
+        load_cell_noise_counts: Option<&Bound<'_, PyAny>>,
+        silent: bool,
+    ) -> PyResult<Self> {
+        let build = ArmBuild {
+            arm_seed,
+            reversed_motor: joint_mask("reversed_motor", reversed_motor)?,
+            reversed_encoder: joint_mask("reversed_encoder", reversed_encoder)?,
+            load_cell_noise_counts: load_cell_noise_counts.map(noise_counts).transpose()?,
+            flash: flash
+                .map(|bytes| FlashPage::from_bytes(&bytes))
+                .transpose()
+                .map_err(PyValueError::new_err)?,
+        };
+        let stuck = joint_mask("stuck_encoder", stuck_encoder)?;
+        let mut sim = sim::Simulator::new(seed, robot_yaml, &build)
+            .map_err(|e| PyValueError::new_err(e.0))?;
+        for (joint, stuck) in stuck.iter().enumerate() {
+            if *stuck {
+                sim.set_stuck_encoder(joint, true)
+                    .map_err(PyValueError::new_err)?;
+            }
+        }
+        sim.set_silent(silent);
+        Ok(PyFirmware {
+            sim,
+            seed,
+            arm_seed,
+        })
     }
 
     /// Send one report (64 bytes; any other length gets the bad_length error reply) and return
-    /// the 64-byte reply.
+    /// the 64-byte reply; `b""` (no reply) while the board is silent.
     fn exchange<'py>(
         &mut self,
         py: Python<'py>,
@@ -40,7 +113,62 @@ impl PyFirmware {
                 report.get_type().name()?
             )));
         };
-        Ok(PyBytes::new(py, &reply))
+        Ok(match reply {
+            Some(reply) => PyBytes::new(py, &reply),
+            None => PyBytes::new(py, b""),
+        })
+    }
+
+    /// The flash page's contents now (32 bytes): pass them as `flash=` to a new Firmware to
+    /// power the same board up again.
+    fn flash<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.sim.flash())
+    }
+
+    /// The board's USB serial number ("SIM-" and 8 hex digits from the arm_seed).
+    #[getter]
+    fn serial(&self) -> String {
+        self.sim.serial().to_string()
+    }
+
+    /// The physical arm this board is wired to.
+    #[getter]
+    fn arm_seed(&self) -> u64 {
+        self.arm_seed
+    }
+
+    /// Joint `joint`'s encoder produces `kind` ("parity", "alarm_high", "alarm_low",
+    /// "error_flag", "bus") on its next `frames` angle readings (one reading per 1 ms tick).
+    fn inject_encoder_fault(&mut self, joint: usize, kind: &str, frames: u32) -> PyResult<()> {
+        self.sim
+            .inject_encoder_fault(joint, kind, frames)
+            .map_err(PyValueError::new_err)
+    }
+
+    /// Freeze joint `joint`'s encoder at its present reading (`stuck=False` releases it).
+    #[pyo3(signature = (joint, stuck = true))]
+    fn set_stuck_encoder(&mut self, joint: usize, stuck: bool) -> PyResult<()> {
+        self.sim
+            .set_stuck_encoder(joint, stuck)
+            .map_err(PyValueError::new_err)
+    }
+
+    /// Load-cell noise, counts (standard deviation): one number for all joints, or three.
+    fn set_load_cell_noise_counts(&mut self, noise: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.sim
+            .set_load_cell_noise_counts(noise_counts(noise)?)
+            .map_err(PyValueError::new_err)
+    }
+
+    /// The board stops answering (True) or answers again (False); it keeps running.
+    #[getter]
+    fn silent(&self) -> bool {
+        self.sim.silent()
+    }
+
+    #[setter]
+    fn set_silent(&mut self, silent: bool) {
+        self.sim.set_silent(silent);
     }
 
     /// Advance the firmware and the plant by `ms` 1 ms ticks (ms >= 0).
@@ -93,6 +221,7 @@ impl PyFirmware {
     }
 
     /// The plant's true state: q_rad, qd_rad_s (lists of 3), time_s, gripper_opening (0..1).
+    /// For the simulated world only: the board cannot sense these (no host decision may).
     fn true_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.sim.true_state();
         let dict = PyDict::new(py);
@@ -105,8 +234,9 @@ impl PyFirmware {
 
     fn __repr__(&self) -> String {
         format!(
-            "Firmware(seed={}, time_ms={}, payload_kg={})",
+            "Firmware(seed={}, arm_seed={}, time_ms={}, payload_kg={})",
             self.seed,
+            self.arm_seed,
             self.sim.time_ms(),
             self.sim.payload_kg()
         )

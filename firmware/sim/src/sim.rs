@@ -1,7 +1,10 @@
-//! The simulator: the firmware core driving the plant, in simulated time.
+//! The simulator: the firmware core driving the emulated board and arm, in simulated time.
 
-use crate::plant::{Plant, MAX_PAYLOAD_KG};
-use arborist_core::{Dh, Firmware, Gains, JointParams, RobotParams};
+use crate::board::{ArmBuild, SimBoard};
+use crate::encoder_chip::ChipFault;
+use crate::plant::MAX_PAYLOAD_KG;
+use arborist_core::hal::STORAGE_BYTES;
+use arborist_core::{Firmware, RobotParams};
 use arborist_description::{Description, DescriptionError};
 
 /// The robot description shipped with arborist, the default plant and firmware build.
@@ -13,41 +16,28 @@ fn looks_like_a_path(text: &str) -> bool {
     !t.contains('\n') && !t.contains(": ") && (t.ends_with(".yaml") || t.ends_with(".yml"))
 }
 
-/// The firmware's view of a description (f32, SI).
-pub fn firmware_params(d: &Description) -> RobotParams {
-    let joint = |k: usize| {
-        let j = &d.joints[k];
-        JointParams {
-            dh: Dh {
-                theta_offset_rad: j.theta_offset_rad as f32,
-                d_m: j.d_m as f32,
-                a_m: j.a_m as f32,
-                alpha_rad: j.alpha_rad as f32,
-            },
-            lower_rad: j.lower_rad as f32,
-            upper_rad: j.upper_rad as f32,
-            max_torque_nm: j.max_torque_nm as f32,
-            link_mass_kg: j.link_mass_kg as f32,
-            link_com_m: j.link_com_m.map(|x| x as f32),
-            gains: Gains {
-                kp: j.gains.kp as f32,
-                ki: j.gains.ki as f32,
-                kd: j.gains.kd as f32,
-            },
+/// The description from its text or a path to it (`None`: the built-in arm).
+pub fn description(robot_yaml: Option<&str>) -> Result<Description, DescriptionError> {
+    match robot_yaml {
+        // A one-line file name is never a description's text: read the file it names.
+        Some(text) if looks_like_a_path(text) => {
+            let path = std::path::Path::new(text.trim());
+            let body = std::fs::read_to_string(path).map_err(|e| {
+                DescriptionError(format!(
+                    "robot_yaml: expected the text of a robot description file or a path \
+                     to one; cannot read {}: {e}",
+                    path.display()
+                ))
+            })?;
+            Description::from_yaml_str(&body, &format!("robot_yaml ({})", path.display()))
         }
-    };
-    RobotParams {
-        joints: [joint(0), joint(1), joint(2)],
-        ticks_per_rev: d.encoder_ticks_per_rev,
-        gravity_m_s2: d.gravity_m_s2 as f32,
-        watchdog_ms: d.firmware.watchdog_ms,
-        load_cell_samples: d.firmware.load_cell_samples,
-        gravity_compensation: d.firmware.gravity_compensation,
-        gripper_travel_s: d.gripper.travel_time_s as f32,
+        Some(text) => Description::from_yaml_str(text, "robot_yaml"),
+        None => Description::from_yaml_str(BUILT_IN_YAML, "rbe3001.yaml"),
     }
 }
 
-/// The true (unmeasured) state of the simulated arm.
+/// The true (unmeasured) state of the simulated arm: for the simulated world, never for the
+/// host's decisions (the board cannot sense the jaw's opening).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrueState {
     pub q_rad: [f64; 3],
@@ -56,48 +46,97 @@ pub struct TrueState {
     pub gripper_opening: f64,
 }
 
-/// Firmware plus plant; deterministic for a seed.
+/// Firmware plus board plus arm; deterministic for a seed and an arm build.
 #[derive(Debug, Clone)]
 pub struct Simulator {
-    fw: Firmware<Plant>,
+    fw: Firmware<SimBoard>,
+    serial: String,
+    /// The board stops answering reports (it keeps running; its watchdog sees silence).
+    silent: bool,
 }
 
 impl Simulator {
-    /// Build from the text of a description file, or a path to one (`None`: the built-in arm).
-    pub fn new(seed: u64, robot_yaml: Option<&str>) -> Result<Self, DescriptionError> {
-        let d = match robot_yaml {
-            // A one-line file name is never a description's text: read the file it names.
-            Some(text) if looks_like_a_path(text) => {
-                let path = std::path::Path::new(text.trim());
-                let body = std::fs::read_to_string(path).map_err(|e| {
-                    DescriptionError(format!(
-                        "robot_yaml: expected the text of a robot description file or a path \
-                         to one; cannot read {}: {e}",
-                        path.display()
-                    ))
-                })?;
-                Description::from_yaml_str(&body, &format!("robot_yaml ({})", path.display()))?
-            }
-            Some(text) => Description::from_yaml_str(text, "robot_yaml")?,
-            None => Description::from_yaml_str(BUILT_IN_YAML, "rbe3001.yaml")?,
-        };
-        let params = firmware_params(&d);
+    /// The built-in or given arm, as one physical arm `build`, noise from `seed`.
+    pub fn new(
+        seed: u64,
+        robot_yaml: Option<&str>,
+        build: &ArmBuild,
+    ) -> Result<Self, DescriptionError> {
+        let d = description(robot_yaml)?;
+        let params = RobotParams::from_description(&d);
         Ok(Simulator {
-            fw: Firmware::new(params, Plant::new(d, seed)),
+            fw: Firmware::new(params, SimBoard::new(d, build, seed)),
+            serial: build.serial(),
+            silent: false,
         })
     }
 
-    /// One report in, the firmware's reply out (any length in; always 64 bytes out).
-    pub fn exchange(&mut self, report: &[u8]) -> [u8; 64] {
-        self.fw.handle(report)
+    /// One report in, the firmware's reply out (any length in; 64 bytes out), or `None` while
+    /// the board is silent (the report is lost, as on a hung USB link).
+    pub fn exchange(&mut self, report: &[u8]) -> Option<[u8; 64]> {
+        (!self.silent).then(|| self.fw.handle(report))
     }
 
-    /// Advance firmware and plant by `ms` 1 ms ticks.
+    /// Advance firmware and board by `ms` 1 ms ticks.
     pub fn step(&mut self, ms: u64) {
         for _ in 0..ms {
             self.fw.tick();
             self.fw.hardware_mut().step_1ms();
         }
+    }
+
+    /// Stop (or resume) answering reports.
+    pub fn set_silent(&mut self, silent: bool) {
+        self.silent = silent;
+    }
+
+    pub fn silent(&self) -> bool {
+        self.silent
+    }
+
+    /// The board's USB serial number.
+    pub fn serial(&self) -> &str {
+        &self.serial
+    }
+
+    /// The flash page as it is now (to keep across simulated resets).
+    pub fn flash(&self) -> [u8; STORAGE_BYTES] {
+        self.fw.hardware().flash().bytes()
+    }
+
+    /// Joint `joint`'s encoder produces fault `kind` (see `ChipFault::NAMES`) on its next
+    /// `readings` angle readings.
+    pub fn inject_encoder_fault(
+        &mut self,
+        joint: usize,
+        kind: &str,
+        readings: u32,
+    ) -> Result<(), String> {
+        let fault = ChipFault::from_name(kind).ok_or_else(|| {
+            format!(
+                "encoder fault kind must be one of {}, got {kind:?}",
+                ChipFault::NAMES
+            )
+        })?;
+        check_joint(joint)?;
+        self.fw
+            .hardware_mut()
+            .inject_encoder_fault(joint, fault, readings);
+        Ok(())
+    }
+
+    /// Freeze (or release) joint `joint`'s encoder at its present reading.
+    pub fn set_stuck_encoder(&mut self, joint: usize, stuck: bool) -> Result<(), String> {
+        check_joint(joint)?;
+        self.fw.hardware_mut().set_stuck_encoder(joint, stuck);
+        Ok(())
+    }
+
+    /// Load-cell noise per joint, counts (standard deviation, >= 0).
+    pub fn set_load_cell_noise_counts(&mut self, noise: [f64; 3]) -> Result<(), String> {
+        check_noise(&noise)?;
+        self.fw.hardware_mut().set_load_cell_noise_counts(noise);
+        Ok(())
     }
 
     /// Hang a payload on the tool, kg in 0..=MAX_PAYLOAD_KG.
@@ -107,12 +146,12 @@ impl Simulator {
                 "payload mass_kg must be within 0..={MAX_PAYLOAD_KG} kg, got {mass_kg}"
             ));
         }
-        self.fw.hardware_mut().set_payload(mass_kg);
+        self.fw.hardware_mut().plant_mut().set_payload(mass_kg);
         Ok(())
     }
 
     pub fn payload_kg(&self) -> f64 {
-        self.fw.hardware().payload_kg()
+        self.fw.hardware().plant().payload_kg()
     }
 
     /// Block the gripper's jaws at `opening` (0..=1, an object's width over the full opening);
@@ -125,30 +164,49 @@ impl Simulator {
         }
         self.fw
             .hardware_mut()
-            .set_gripper_obstruction(opening as f32);
+            .plant_mut()
+            .set_gripper_obstruction(opening);
         Ok(())
     }
 
     /// The opening at which the jaws are blocked (0: nothing between them).
     pub fn gripper_obstruction(&self) -> f64 {
-        f64::from(self.fw.hardware().gripper_obstruction())
+        self.fw.hardware().plant().gripper_obstruction()
     }
 
     pub fn time_ms(&self) -> u64 {
-        self.fw.hardware().time_ms()
+        self.fw.hardware().plant().time_ms()
     }
 
     pub fn true_state(&self) -> TrueState {
-        let plant = self.fw.hardware();
+        let plant = self.fw.hardware().plant();
         TrueState {
             q_rad: plant.q_rad(),
             qd_rad_s: plant.qd_rad_s(),
             time_s: plant.time_ms() as f64 * 1e-3,
-            gripper_opening: f64::from(plant.gripper_opening()),
+            gripper_opening: plant.gripper_opening(),
         }
     }
 
-    pub fn firmware(&self) -> &Firmware<Plant> {
+    pub fn firmware(&self) -> &Firmware<SimBoard> {
         &self.fw
+    }
+}
+
+fn check_joint(joint: usize) -> Result<(), String> {
+    if joint < 3 {
+        Ok(())
+    } else {
+        Err(format!("joint must be 0, 1 or 2, got {joint}"))
+    }
+}
+
+/// Load-cell noise values must be finite and >= 0 counts.
+pub fn check_noise(noise: &[f64; 3]) -> Result<(), String> {
+    match noise.iter().find(|n| !n.is_finite() || **n < 0.0) {
+        Some(bad) => Err(format!(
+            "load_cell_noise_counts must be finite and >= 0, got {bad}"
+        )),
+        None => Ok(()),
     }
 }
