@@ -117,7 +117,6 @@ class Joint:
     upper_rad: float
     max_velocity_rad_s: float
     max_accel_rad_s2: float
-    max_torque_nm: float
     link_mass_kg: float
     link_com_m: tuple[float, float, float]
     rotor_inertia_kg_m2: float
@@ -275,7 +274,7 @@ def builtin_robot_names() -> list[str]:
 
 
 _JOINT_KEYS = {
-    "name", "dh", "limits_deg", "max_velocity_rad_s", "max_accel_rad_s2", "max_torque_nm",
+    "name", "dh", "limits_deg", "max_velocity_rad_s", "max_accel_rad_s2",
     "link_mass_kg", "link_com_m", "rotor_inertia_kg_m2", "viscous_friction_nm_s_rad",
     "coulomb_friction_nm", "load_cell", "gains", "end_stops_deg", "motor_polarity",
     "encoder_polarity", "servo", "gear",
@@ -427,7 +426,6 @@ def _joint(reader: _Reader, data: Any, path: tuple, supply_v: float) -> Joint:
         upper_rad=math.radians(upper_deg),
         max_velocity_rad_s=reader.number(data, path, "max_velocity_rad_s", positive=True),
         max_accel_rad_s2=reader.number(data, path, "max_accel_rad_s2", positive=True),
-        max_torque_nm=reader.number(data, path, "max_torque_nm", positive=True),
         link_mass_kg=reader.number(data, path, "link_mass_kg", minimum=0.0),
         link_com_m=reader.vector(data, path, "link_com_m", 3),
         rotor_inertia_kg_m2=reader.number(data, path, "rotor_inertia_kg_m2", positive=True),

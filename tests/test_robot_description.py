@@ -45,14 +45,14 @@ def test_user_file_loads(tmp_path):
 
 
 def test_bad_number_names_file_line_and_field(tmp_path):
-    text = _default_text().replace("max_torque_nm: 2.0", "max_torque_nm: strong")
+    text = _default_text().replace("link_mass_kg: 0.20", "link_mass_kg: strong")
     path = _write(tmp_path, text)
     with pytest.raises(RobotDescriptionError) as error:
         load_robot(path)
     message = str(error.value)
     line = next(i for i, t in enumerate(text.splitlines(), 1) if "strong" in t)
     assert f"{path}:{line}:" in message
-    assert "joints[2].max_torque_nm" in message
+    assert "joints[2].link_mass_kg" in message
 
 
 def test_missing_field_is_named(tmp_path):
@@ -194,9 +194,9 @@ def test_any_gain_schedule_value_loads_or_names_the_field(schedule):
 
 def test_a_misspelt_joint_field_is_named_not_ignored(tmp_path):
     text = _default_text().replace(
-        "    max_torque_nm: 2.0\n", "    max_torque_nm: 2.0\n    max_torq: 3\n"
+        "    max_accel_rad_s2: 8.0\n", "    max_accel_rad_s2: 8.0\n    max_accel: 3\n", 1
     )
-    with pytest.raises(RobotDescriptionError, match=r"joints\[2\]\.max_torq: unknown field"):
+    with pytest.raises(RobotDescriptionError, match=r"joints\[0\]\.max_accel: unknown field"):
         load_robot(_write(tmp_path, text))
     text = _default_text().replace("alpha_deg: 90.0}", "alpha_deg: 90.0, alfa: 1}")
     with pytest.raises(RobotDescriptionError, match=r"joints\[0\]\.dh\.alfa: unknown field"):

@@ -143,7 +143,7 @@ def test_an_integer_too_large_for_a_float_is_a_field_error():
     text = (
         builtin_robot_path()
         .read_text()
-        .replace("max_torque_nm: 2.0", "max_torque_nm: 9" + "9" * 400)
+        .replace("link_mass_kg: 0.20", "link_mass_kg: 9" + "9" * 400)
     )
     import tempfile
 
@@ -152,6 +152,6 @@ def test_an_integer_too_large_for_a_float_is_a_field_error():
     try:
         load_robot(handle.name)
     except RobotDescriptionError as error:
-        assert "joints[2].max_torque_nm" in str(error) and "finite" in str(error)
+        assert "joints[2].link_mass_kg" in str(error) and "finite" in str(error)
     else:
-        raise AssertionError("a 401-digit torque limit was accepted")
+        raise AssertionError("a 401-digit link mass was accepted")

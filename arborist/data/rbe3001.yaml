@@ -62,7 +62,6 @@ joints:
     # Motion planning limits (the drive reaches ~3.9 rad/s with no load).
     max_velocity_rad_s: 2.0
     max_accel_rad_s2: 8.0
-    max_torque_nm: 3.0
     motor_polarity: 1               # assumed (check with `arborist device check`)
     encoder_polarity: 1             # assumed (check with `arborist device check`)
     # datasheet class: 30 kg·cm = 2.94 N·m stall and 0.13 s/60° = 8.06 rad/s at 7.4 V;
@@ -92,7 +91,6 @@ joints:
     end_stops_deg: [-20.0, 140.0]   # assumed
     max_velocity_rad_s: 2.0
     max_accel_rad_s2: 8.0
-    max_torque_nm: 3.0
     motor_polarity: 1               # assumed
     encoder_polarity: 1             # assumed
     # the same servo and gear as the base (datasheet class, CAD/BOM)
@@ -114,7 +112,6 @@ joints:
     end_stops_deg: [-80.0, 135.0]   # assumed
     max_velocity_rad_s: 2.0
     max_accel_rad_s2: 8.0
-    max_torque_nm: 2.0
     motor_polarity: 1               # assumed
     encoder_polarity: 1             # assumed
     # the same servo and gear as the base (datasheet class, CAD/BOM)

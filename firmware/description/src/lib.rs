@@ -101,7 +101,6 @@ pub struct JointFile {
     pub limits_deg: [f64; 2],
     pub max_velocity_rad_s: f64,
     pub max_accel_rad_s2: f64,
-    pub max_torque_nm: f64,
     pub link_mass_kg: f64,
     pub link_com_m: [f64; 3],
     pub rotor_inertia_kg_m2: f64,
@@ -165,7 +164,6 @@ pub struct Joint {
     pub lower_rad: f64,
     pub upper_rad: f64,
     pub max_velocity_rad_s: f64,
-    pub max_torque_nm: f64,
     pub link_mass_kg: f64,
     /// Link centre of mass in the joint's own DH frame (frame i, at the link's far end), m.
     pub link_com_m: [f64; 3],
@@ -340,7 +338,6 @@ fn joint(index: usize, file: &JointFile, supply_v: f64) -> Result<Joint, Descrip
         lower_rad: lower_deg.to_radians(),
         upper_rad: upper_deg.to_radians(),
         max_velocity_rad_s: positive(&at("max_velocity_rad_s"), file.max_velocity_rad_s)?,
-        max_torque_nm: positive(&at("max_torque_nm"), file.max_torque_nm)?,
         link_mass_kg: non_negative(&at("link_mass_kg"), file.link_mass_kg)?,
         link_com_m: file.link_com_m,
         rotor_inertia_kg_m2: positive(&at("rotor_inertia_kg_m2"), file.rotor_inertia_kg_m2)?,
@@ -500,7 +497,7 @@ mod tests {
             let text = String::from_utf8_lossy(&bytes);
             if let Ok(d) = Description::from_yaml_str(&text, "fuzz.yaml") {
                 for j in &d.joints {
-                    prop_assert!(j.lower_rad < j.upper_rad && j.max_torque_nm > 0.0);
+                    prop_assert!(j.lower_rad < j.upper_rad && j.stall_torque_nm > 0.0);
                 }
             }
         }
