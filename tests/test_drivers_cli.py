@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from arborist.cli import main
 
 
@@ -36,3 +38,39 @@ def test_list_shows_each_board(monkeypatch, capsys):
 def test_missing_hid_board_is_a_clear_error(capsys):
     assert main(["device", "status", "--device", "hid"]) == 1
     assert "3742:0007" in capsys.readouterr().err
+
+
+def test_list_shows_each_arm_with_its_serial_and_calibration_and_the_sim(
+    monkeypatch, tmp_path, capsys
+):
+    import sys
+
+    from test_drivers_hid import FakeHid
+
+    monkeypatch.setenv("ARBORIST_STATE_DIR", str(tmp_path))
+    fake = FakeHid(serials=("ARM-A", "ARM-B"))
+    fake.boards[b"fake-hidraw1"].calibrated = False
+    monkeypatch.setitem(sys.modules, "hid", fake)
+    assert main(["device", "list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "serial=ARM-A  calibrated  (--device hid:ARM-A)" in lines[0]
+    assert "serial=ARM-B  NOT calibrated  (--device hid:ARM-B)" in lines[1]
+    assert lines[2].startswith("sim  arm 0  serial=SIM-") and "NOT calibrated" in lines[2]
+
+
+def test_device_hid_serial_picks_that_board(monkeypatch, capsys):
+    import sys
+
+    from test_drivers_hid import FakeHid
+
+    from arborist.drivers import DeviceNotFound, connect
+
+    fake = FakeHid(serials=("ARM-A", "ARM-B"))
+    monkeypatch.setitem(sys.modules, "hid", fake)
+    with connect("hid:ARM-B") as robot:
+        assert robot.serial == "ARM-B" and fake.opened_path == b"fake-hidraw1"
+    with pytest.raises(DeviceNotFound, match=r"serial number 'ARM-C'.*ARM-A, ARM-B"):
+        connect("hid:ARM-C")
+    assert main(["device", "status", "--device", "hid:ARM-A"]) == 0
+    with pytest.raises(ValueError, match="hid:SERIAL"):
+        connect("sim:X")

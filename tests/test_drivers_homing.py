@@ -29,7 +29,7 @@ def test_a_fresh_arm_reads_raw_ticks_and_calibrating_makes_its_pose_read_zero():
         result = calibrate_arm(robot)
         assert result.changed and result.stored
         np.testing.assert_allclose(robot.status().q, 0.0, atol=1e-9)
-        assert robot.status().calibrated and robot.status().enabled
+        assert robot.status().calibrated and not robot.status().enabled
         expected = np.mod(robot.units.rad_to_ticks(before.q), 4096)
         np.testing.assert_allclose(result.home_offset_ticks, expected, atol=1e-6)
 

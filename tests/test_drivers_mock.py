@@ -103,7 +103,7 @@ def test_an_uncalibrated_mock_refuses_motion_until_calibrated():
         assert robot.stop()  # holding an uncalibrated arm means drives at stop
         robot.calibrate()
         status = robot.status()
-        assert status.calibrated and status.enabled
+        assert status.calibrated and not status.enabled  # at stop until the next move
         np.testing.assert_allclose(status.q, 0.0, atol=1e-9)
         robot.move_joints([0.1, 0.2, 0.3])
         robot.sleep(1.0)

@@ -22,6 +22,12 @@ NOISY_COUNTS = 60.0
 """The load-cell noise (counts, 1 sigma) of `--sim-fault noisy:J`: far above a healthy cell's."""
 
 
+def _device_kind(text: str) -> str:
+    from arborist.cli.mission import device_kind
+
+    return device_kind(text)
+
+
 def sim_fault(text: str) -> tuple[str, int | None]:
     """An argparse type for --sim-fault: KIND or KIND:JOINT (joint 0..2)."""
     kind, _, joint = text.partition(":")
@@ -99,11 +105,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     device = subparsers.add_parser("device", help="list HID boards, read an arm's status")
     commands = device.add_subparsers(dest="device_command", metavar="ACTION", required=True)
 
-    listing = commands.add_parser("list", help="list the USB HID boards with the arborist VID/PID")
+    listing = commands.add_parser(
+        "list", help="the boards plugged in (USB serial number, calibration) and the sim's arm"
+    )
+    listing.add_argument("--arm-seed", type=int, default=0, help="which simulated arm to show")
     listing.set_defaults(handler=_list)
 
+    check = commands.add_parser(
+        "check",
+        help="commissioning check: link, calibration, encoders, polarity, limits, load cells, "
+        "watchdog (exit 1 if a row fails)",
+    )
+    add_device_arguments(check)
+    check.add_argument("--no-limits", dest="limits", action="store_false",
+                       help="do not drive each joint near its limits")  # fmt: skip
+    check.set_defaults(handler=_check)
+
     status = commands.add_parser("status", help="print one status line, or a live view")
-    status.add_argument("--device", choices=("hid", "sim", "mock"), default="sim")
+    status.add_argument(
+        "--device", type=_device_kind, default="sim", help="sim | mock | hid | hid:SERIAL"
+    )
     status.add_argument("--path", help="HID device path (from `arborist device list`)")
     status.add_argument("--robot", help="robot description name or file (default: rbe3001)")
     status.add_argument("--seed", type=int, default=0, help="simulator seed")
@@ -115,8 +136,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     status.set_defaults(handler=_status)
 
 
+def _calibration_state(kind: str, **options: Any) -> str:
+    """'calibrated', 'NOT calibrated' or why the board could not be asked."""
+    from arborist.drivers import DeviceError, connect
+
+    try:
+        with connect(kind, configure_on_connect=False, **options) as robot:
+            return "calibrated" if robot.status().calibrated else "NOT calibrated"
+    except DeviceError as error:
+        return f"calibration unknown ({type(error).__name__})"
+
+
 def _list(args: argparse.Namespace) -> int:
-    from arborist.drivers import DeviceError, list_hid_devices
+    from arborist.drivers import DeviceError, connect, list_hid_devices
     from arborist.drivers.codec import CODEC
 
     try:
@@ -127,16 +159,43 @@ def _list(args: argparse.Namespace) -> int:
     spec = CODEC.spec
     if not devices:
         print(f"no HID device {spec.vid:04x}:{spec.pid:04x} found (see docs/hardware.md)")
-        return 1
     for info in devices:
         path = info.get("path", b"")
         path = path.decode(errors="replace") if isinstance(path, bytes) else str(path)
+        serial = info.get("serial_number") or "-"
+        state = _calibration_state("hid", path=info.get("path"))
         print(
             f"{path}  {info.get('vendor_id', 0):04x}:{info.get('product_id', 0):04x}  "
-            f"serial={info.get('serial_number') or '-'}  "
+            f"serial={serial}  {state}  (--device hid:{serial})  "
             f"{info.get('manufacturer_string') or ''} {info.get('product_string') or ''}".rstrip()
         )
-    return 0
+    try:
+        with connect("sim", arm_seed=args.arm_seed, configure_on_connect=False) as sim:
+            state = "calibrated" if sim.status().calibrated else "NOT calibrated"
+            print(f"sim  arm {args.arm_seed}  serial={sim.serial}  {state}  (--device sim)")
+    except DeviceError as error:
+        print(f"sim  not available: {error}")
+    return 0 if devices else 1
+
+
+def _check(args: argparse.Namespace) -> int:
+    from arborist.drivers.commissioning import FAIL, SKIP, run_check
+
+    def report(row) -> None:
+        print(f"{row.name:12} {row.result:5} {row.detail}", flush=True)
+
+    print(f"{'row':12} {'':5} what was seen")
+    try:
+        rows = run_check(lambda: connect_from_args(args), limits=args.limits, report=report)
+    except ValueError as error:  # a bad option or description
+        print(f"arborist device check: {error}", file=sys.stderr)
+        return 2
+    failed = [row.name for row in rows if row.result == FAIL]
+    skipped = [row.name for row in rows if row.result == SKIP]
+    passed = len(rows) - len(failed) - len(skipped)
+    print(f"{passed}/{len(rows)} rows pass" + (f", {len(skipped)} skipped" if skipped else "")
+          + (f"; failed: {', '.join(failed)}" if failed else ""))  # fmt: skip
+    return 1 if failed else 0
 
 
 def format_status(status, kind: str) -> str:
@@ -145,9 +204,10 @@ def format_status(status, kind: str) -> str:
     speed = " ".join(f"{math.degrees(v):7.1f}" for v in status.qd)
     torque = " ".join(f"{v:6.3f}" for v in status.torque)
     hold = " WATCHDOG-HOLD" if status.watchdog_hold else ""
+    hold += "" if status.calibrated else " UNCALIBRATED"
     return (
         f"[{kind}] t={status.time_s:8.3f} s  q=[{deg}] deg  qd=[{speed}] deg/s  "
-        f"tau=[{torque}] N·m  gripper={status.gripper_opening:4.2f}  flags=0x{status.flags:02x}"
+        f"tau=[{torque}] N·m  gripper={status.gripper_opening:4.2f}  flags=0x{status.flags:04x}"
         f"{hold}"
     )
 

@@ -230,8 +230,8 @@ class Robot(ABC):
         """Re-home the encoders so the present pose reads `reads_rad` (default zero, as the seed's
         calibration server does; the calibration pose is DH zero); `store` also writes the home
         offsets to the board's flash. `measured_rad` is the present reading as the caller
-        averaged it (default: the latest status). Then holds that pose. Returns the new home
-        offsets, ticks.
+        averaged it (default: the latest status). The drives stay at stop (every calibration
+        leaves them so) until the next move enables them. Returns the new home offsets, ticks.
         """
         target = np.zeros(JOINTS) if reads_rad is None else self.check_joints(reads_rad)
         here = self.status().q if measured_rad is None else joint_vector(measured_rad, "measured")
@@ -239,8 +239,7 @@ class Robot(ABC):
         self._log("calibrate", reads_rad=_floats(target), store=bool(store))
         shift = self.units.rad_to_ticks(np.asarray(here) - target)
         offsets, _ = self._calibration_request("relative", shift, bool(store))
-        self._hold(target)
-        self.setpoint_rad = target
+        self.setpoint_rad = None  # the drives stay at stop until the next move enables them
         return offsets
 
     def read_calibration(self, *, store: bool = False) -> tuple[np.ndarray, bool]:

@@ -87,6 +87,13 @@ class DeviceRobot(Robot):
         if self.telemetry is not None:
             self.telemetry.record(self.setpoint_rad, status)
 
+    def go_silent(self, seconds: float) -> None:
+        """Send nothing for `seconds` (robot time), as a crashed host would; the watchdog then
+        holds the arm (for `arborist device check`)."""
+        self._ensure_open()
+        self._log("go_silent", seconds=float(seconds))
+        self.link.go_silent(seconds)
+
     def _latest_status(self) -> Status | None:
         with self._latest_lock:
             return self._latest

@@ -80,6 +80,10 @@ class LockstepLink:
             remaining -= step
             self.poll()
 
+    def go_silent(self, seconds: float) -> None:
+        """Let `seconds` of simulated time pass with no report from the host (watchdog tests)."""
+        self.transport.step(int(round(seconds * 1000.0)))
+
     def raise_pending(self) -> None:
         """Lockstep errors surface where they happen; nothing is ever pending."""
 
@@ -135,6 +139,7 @@ class ThreadedLink:
         self._fatal: DeviceError | None = None
         self._pending_error: DeviceError | None = None
         self._first_state = threading.Event()
+        self._quiet_until = 0.0
         self.exchanges = 0
         self._thread = threading.Thread(target=self._run, name="arborist-poller", daemon=True)
         self._thread.start()
@@ -184,6 +189,14 @@ class ThreadedLink:
             self._dead.wait(seconds)
         self.raise_pending()
 
+    def go_silent(self, seconds: float) -> None:
+        """Stop exchanging for `seconds` of wall time (the board then sees a silent host)."""
+        self.raise_pending()
+        with self._lock:
+            self._quiet_until = time.monotonic() + seconds
+        time.sleep(seconds)
+        self.raise_pending()
+
     def raise_pending(self) -> None:
         """Raise the fault the thread met, once for a transient one, always for a fatal one."""
         with self._lock:
@@ -206,6 +219,11 @@ class ThreadedLink:
         timing_out_since: float | None = None
         while not self._stop.is_set():
             pending: _Pending | None = None
+            quiet_s = self._quiet_until - time.monotonic()
+            if quiet_s > 0:
+                self._stop.wait(quiet_s)
+                next_s = time.monotonic()
+                continue
             try:
                 with self._lock:
                     setpoint, self._setpoint = self._setpoint, None

@@ -15,6 +15,8 @@ from arborist.drivers.base import Robot
 from arborist.motion import min_duration, quintic
 
 SETPOINT_PERIOD_S = 0.01
+RUNAWAY_RAD = math.radians(10.0)
+"""A joint this far from where it is sent is running away (a reversed motor or encoder)."""
 
 
 class MoveError(RuntimeError):
@@ -45,6 +47,7 @@ def move_to(
             q, qd, _ = path.sample(t)
             robot.move_joints(q, qd)
             robot.sleep(SETPOINT_PERIOD_S)
+            _check_runaway(robot, q)
     robot.move_joints(target)
     deadline = robot.now() + settle_s
     while True:
@@ -52,6 +55,7 @@ def move_to(
         error = np.abs(q - target)
         if (error <= tolerance_rad).all():
             return q
+        _check_runaway(robot, target)
         if robot.now() >= deadline:
             j = int(np.argmax(error))
             raise MoveError(
@@ -60,3 +64,16 @@ def move_to(
                 f"{math.degrees(tolerance_rad):g} deg)"
             )
         robot.sleep(SETPOINT_PERIOD_S)
+
+
+def _check_runaway(robot: Robot, sent: np.ndarray) -> None:
+    """Stop every drive and raise MoveError if a joint is RUNAWAY_RAD from where it was sent."""
+    error = np.abs(np.asarray(robot.status().q, dtype=float) - sent)
+    j = int(np.argmax(error))
+    if error[j] > RUNAWAY_RAD:
+        robot.disable()
+        raise MoveError(
+            f"joint {j} '{robot.description.joints[j].name}' ran {math.degrees(error[j]):.0f} deg "
+            "away from where it was sent and was stopped (a reversed motor or encoder? run "
+            "`arborist device check`)"
+        )
