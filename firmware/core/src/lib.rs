@@ -16,6 +16,7 @@ pub mod filters;
 pub mod firmware;
 pub mod gravity;
 pub mod hal;
+pub mod identity;
 pub mod model;
 pub mod params;
 pub mod pid;

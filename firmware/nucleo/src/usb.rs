@@ -40,4 +40,16 @@ pub const REPORT_DESCRIPTOR: &[u8] = &[
 
 pub const MANUFACTURER: &str = "arborist";
 pub const PRODUCT: &str = "arborist RBE 3001 arm (NUCLEO-F746ZG)";
-pub const SERIAL: &str = "arborist-0001";
+
+/// Address of the F746's 96-bit unique device ID (RM0385 §41.1).
+const UID_ADDRESS: usize = 0x1FF0_F420;
+
+/// This MCU's unique ID as its three 32-bit words.
+pub fn unique_id() -> [u32; 3] {
+    let mut words = [0u32; 3];
+    for (k, word) in words.iter_mut().enumerate() {
+        // SAFETY: the unique ID is three read-only, always-readable words in system memory.
+        *word = unsafe { core::ptr::read_volatile((UID_ADDRESS + 4 * k) as *const u32) };
+    }
+    words
+}
