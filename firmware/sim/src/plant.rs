@@ -11,8 +11,9 @@ use crate::gripper::Jaw;
 use crate::servo_motor::ServoMotor;
 use arborist_description::Description;
 
-/// The plant integrates with this many sub-steps per 1 ms firmware tick.
-const SUBSTEPS: u64 = 2;
+/// The plant integrates with this many sub-steps per 1 ms firmware tick (semi-implicit Euler
+/// with the damping implicit: one step per tick gives the same step responses as two).
+const SUBSTEPS: u64 = 1;
 /// Sub-step length, µs.
 const SUBSTEP_US: u64 = 1000 / SUBSTEPS;
 /// Heaviest payload the world may hang on the tool, kg.
