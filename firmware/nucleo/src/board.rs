@@ -37,6 +37,9 @@ pub const GRIPPER_TIMER_HZ: u32 = 1_000_000;
 pub const WATCHDOG_MS: u32 = 100;
 /// The timeout while a flash sector is erased (the board stalls, outputs at stop), ms.
 pub const WATCHDOG_FLASH_MS: u32 = 2_000;
+/// Polls of IWDG_SR for a new timeout to take effect (~5 LSI cycles at 32 kHz, ~160 µs;
+/// a poll is a few ns: this bound is over 1 ms).
+const WATCHDOG_UPDATE_POLLS: u32 = 300_000;
 
 /// One 16-bit frame on an SPI bus, polled with a bound so a dead bus is an error, not a hang.
 fn exchange<S: FullDuplex<u16>>(spi: &mut S, mosi: u16) -> Result<u16, BusError> {
@@ -139,6 +142,23 @@ impl Board {
     pub fn feed_watchdog(&mut self) {
         self.watchdog.feed();
     }
+
+    /// Change the running watchdog's timeout and restart its count with it. The new prescaler
+    /// and reload reach the watchdog's clock domain a few LSI cycles later (IWDG_SR PVU/RVU);
+    /// only a reload after that counts down from the new value.
+    fn set_watchdog_timeout(&mut self, ms: u32) {
+        self.watchdog
+            .start(fugit::MillisDurationU32::from_ticks(ms));
+        // SAFETY: a read of IWDG_SR, a read-only status register.
+        let sr = unsafe { &(*stm32f7xx_hal::pac::IWDG::ptr()).sr };
+        for _ in 0..WATCHDOG_UPDATE_POLLS {
+            let status = sr.read();
+            if !status.pvu().bit_is_set() && !status.rvu().bit_is_set() {
+                break;
+            }
+        }
+        self.watchdog.feed();
+    }
 }
 
 impl EncoderBus for Board {
@@ -192,11 +212,9 @@ impl Storage for Board {
     fn write_page(&mut self, page: &[u8; STORAGE_BYTES]) -> Result<(), StorageError> {
         // The sector erase stalls the CPU (and so the control loop, whose outputs the core has
         // just put at stop) for up to half a second: the watchdog waits longer meanwhile.
-        self.watchdog
-            .start(fugit::MillisDurationU32::from_ticks(WATCHDOG_FLASH_MS));
+        self.set_watchdog_timeout(WATCHDOG_FLASH_MS);
         let result = self.flash.write(page);
-        self.watchdog
-            .start(fugit::MillisDurationU32::from_ticks(WATCHDOG_MS));
+        self.set_watchdog_timeout(WATCHDOG_MS);
         result
     }
 }
