@@ -651,3 +651,28 @@ fn the_panic_routine_stops_every_joint_and_the_iwdg_reset_is_reported() {
     assert!(flags_of(&mut fw) & flags::IWDG_RESET != 0);
     let _ = spec::VERSION;
 }
+
+#[test]
+fn a_slow_move_reads_a_steady_speed_in_the_status() {
+    // 0.05 rad/s is 32.6 ticks/s: the count changes every ~31 ms. A 1 ms difference through a
+    // short filter would swing between 0 and 0.31 rad/s; the status must read about 0.05.
+    let mut fw = firmware();
+    let rad_per_tick = f64::from(RobotParams::BUILT_IN.rad_per_tick());
+    let start = f64::from(POWER_UP_RAW[0]) + 0.5;
+    let mut speeds = Vec::new();
+    for t in 1..=3000u64 {
+        let ticks = start + 0.05 * t as f64 * 1e-3 / rad_per_tick;
+        fw.hardware_mut().set_raw(0, ticks.floor() as i32);
+        run(&mut fw, 1);
+        if t > 200 {
+            let v = status_of(&mut fw).slots[status::reply::VELOCITY[0]];
+            speeds.push(f64::from(v) * rad_per_tick);
+        }
+    }
+    let lo = speeds.iter().cloned().fold(f64::MAX, f64::min);
+    let hi = speeds.iter().cloned().fold(f64::MIN, f64::max);
+    assert!(
+        lo > 0.045 && hi < 0.055,
+        "status speed spans {lo}..{hi} rad/s"
+    );
+}
