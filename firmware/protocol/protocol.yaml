@@ -59,7 +59,9 @@ servers:
       rad and produce a servo command u in [-1, 1] (-1 full reverse = 1.3 ms, 0 stop = 1.5 ms,
       +1 full forward = 1.7 ms). The gravity feed-forward is in the same command units: the
       holding torque of the links (and payload_kg at the tool) over the joint's stall torque.
-      A change of an encoder's polarity clears the calibration (and so disables the drives).
+      A change of polarity_mask disables the drives (outputs at stop until an enabled setpoint);
+      a change of an encoder's polarity also clears the calibration (its home offsets were taken
+      counting the other way).
       Replies with the configuration now in force.
     request: &pid_config_fields
       - {name: "kp[j]", base: 0, stride: 3, unit: 1/rad, min: 0.0, max: 1000.0, doc: "servo command per rad of angle error"}
@@ -78,7 +80,7 @@ servers:
       Set the home offsets (raw encoder ticks, after the encoder polarity, at which each joint
       reads zero). mode relative: each joint's home becomes its old home plus the given position,
       so the arm's current pose reads as zero when the host sends the current positions (rejected
-      with encoder_fault while an encoder faults). mode absolute: the home offsets become slots
+      with encoder_fault when a fresh reading of an encoder faults). mode absolute: the home offsets become slots
       0..2 (0..4096; to restore a stored calibration). mode clear: forget the calibration. Relative
       and absolute set calibrated; every mode disables the drives (outputs at stop). store = 1
       also writes the result to flash (magic, version, CRC), which the board loads at power-up;
