@@ -47,6 +47,21 @@ static CONTROL_TIMER: Mutex<RefCell<Option<CounterHz<TIM7>>>> = Mutex::new(RefCe
 /// Control ticks since reset: the main loop feeds the watchdog only while this advances.
 static TICKS: AtomicU32 = AtomicU32::new(0);
 
+/// The joint servos' PWM period (the description's `drive.pwm_period_ms`) in TIM1 ticks.
+const SERVO_PERIOD_TICKS: u32 =
+    (RobotParams::BUILT_IN.servo_period_ms * 1e3 * board::SERVO_TICKS_PER_US) as u32;
+/// The gripper's PWM period (`gripper.pwm_period_ms`) in TIM2 ticks.
+const GRIPPER_PERIOD_TICKS: u32 =
+    (RobotParams::BUILT_IN.gripper_period_ms * 1e3 * board::GRIPPER_TICKS_PER_US) as u32;
+const _: () = assert!(
+    SERVO_PERIOD_TICKS >= 20_000 && SERVO_PERIOD_TICKS <= 1 << 16,
+    "drive.pwm_period_ms must be 2.5..8.19 ms (TIM1 at 8 MHz, 16 bits; longer than 1.7 ms pulses)"
+);
+const _: () = assert!(
+    GRIPPER_PERIOD_TICKS >= 2_500 && GRIPPER_PERIOD_TICKS <= 1 << 16,
+    "gripper.pwm_period_ms must be 2.5..65.5 ms (TIM2 at 1 MHz, 16-bit duty)"
+);
+
 /// The encoders' SPI mode: mode 1 (clock idle low, data captured on the second edge).
 const ENCODER_SPI_MODE: spi::Mode = spi::Mode {
     polarity: spi::Polarity::IdleLow,
@@ -80,10 +95,9 @@ fn main() -> ! {
     });
 
     // Joint servos: one period for the three, every output at stop before it is enabled.
-    let period = (params.servo_period_ms * 1e3 * board::SERVO_TICKS_PER_US) as u32;
     let servo_timer = dp.TIM1.pwm::<_, _, { board::SERVO_TIMER_HZ }>(
         pins.servos,
-        fugit::TimerDurationU32::from_ticks(period),
+        fugit::TimerDurationU32::from_ticks(SERVO_PERIOD_TICKS),
         &clocks,
     );
     let (base, shoulder, elbow) = servo_timer.split();
@@ -99,12 +113,11 @@ fn main() -> ! {
     servos.base.enable();
     servos.shoulder.enable();
     servos.elbow.enable();
-    let gripper_period = (params.gripper_period_ms * 1e3 * board::GRIPPER_TICKS_PER_US) as u32;
     let mut gripper = dp
         .TIM2
         .pwm::<_, _, { board::GRIPPER_TIMER_HZ }>(
             pins.gripper,
-            fugit::TimerDurationU32::from_ticks(gripper_period),
+            fugit::TimerDurationU32::from_ticks(GRIPPER_PERIOD_TICKS),
             &clocks,
         )
         .split();
