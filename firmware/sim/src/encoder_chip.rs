@@ -159,6 +159,24 @@ mod tests {
     use super::*;
     use arborist_core::drivers::encoder::{decode_angle, EncoderFault, NOP, READ_ANGLE};
 
+    proptest::proptest! {
+        /// Whatever frames the firmware sends, the chip answers a frame with good parity (no
+        /// fault injected), and a read after them still gives the angle.
+        #[test]
+        fn any_frames_get_well_formed_replies(
+            frames in proptest::collection::vec(proptest::num::u16::ANY, 0..40),
+            q in -7.0f64..7.0,
+        ) {
+            let mut chip = EncoderChip::new(1234.0, -1.0);
+            for frame in frames {
+                let reply = chip.transfer(frame, q).unwrap();
+                proptest::prop_assert!(encoder::even_parity(reply));
+            }
+            chip.transfer(encoder::CLEAR_ERROR, q).unwrap();
+            proptest::prop_assert_eq!(read(&mut chip, q), Ok(chip.counts(q)));
+        }
+    }
+
     #[test]
     fn fault_names_round_trip() {
         for name in ChipFault::NAMES.split(", ") {

@@ -104,6 +104,17 @@ mod tests {
         );
     }
 
+    proptest::proptest! {
+        /// The supply fraction stays in -1..=1 and never falls as the pulse widens.
+        #[test]
+        fn the_drive_is_bounded_and_monotonic(a in 0.0f64..4000.0, b in 0.0f64..4000.0) {
+            let m = motor(1.0);
+            let (lo, hi) = (a.min(b), a.max(b));
+            let (f_lo, f_hi) = (m.drive_fraction(Some(lo)), m.drive_fraction(Some(hi)));
+            proptest::prop_assert!((-1.0..=1.0).contains(&f_lo) && f_lo <= f_hi);
+        }
+    }
+
     #[test]
     fn a_dc_motor_stalls_at_full_torque_and_runs_free_at_no_load_speed() {
         let m = motor(1.0);
