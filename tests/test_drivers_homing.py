@@ -56,7 +56,7 @@ def test_a_calibrated_arm_far_from_the_pose_is_refused_unless_forced():
 def test_an_arm_moving_while_averaged_is_refused():
     with connect("mock") as robot:
         robot.move_joints([0.0, 0.0, 0.0])  # on its way: moving while the readings are taken
-        with pytest.raises(CalibrationError, match="moved by .* ticks while its readings"):
+        with pytest.raises(CalibrationError, match=r"moved by .* ticks while its readings"):
             calibrate_arm(robot)
 
 
@@ -99,7 +99,7 @@ def test_description_copy_errors_are_clear(tmp_path):
         user_copy(builtin_robot_path())
     with pytest.raises(DescriptionFileError, match="does not exist; run `arborist calibrate arm"):
         user_copy(tmp_path / "absent.yaml", create=False)
-    with pytest.raises(DescriptionFileError, match="folder .* is missing"):
+    with pytest.raises(DescriptionFileError, match=r"folder .* is missing"):
         user_copy(tmp_path / "no" / "arm.yaml")
     path = user_copy(tmp_path / "arm.yaml")
     before = path.read_text()

@@ -1,6 +1,5 @@
-"""Auto-tuning on the simulator reaches the seed's 10-20 % overshoot window, quickly."""
-
-import math
+"""Auto-tuning on the simulator finds gains with a stable response (the seed's target), quickly;
+the seed's manual procedure (kp alone to 10-20 % overshoot, then ki, then kd) works on it too."""
 
 import arborist._firmware  # noqa: F401  (pip install -e builds it; a missing build fails)
 import numpy as np
@@ -21,12 +20,13 @@ from arborist.tuning.metrics import StepMetrics
 ROBOT = RobotDescription.default()
 
 
-def test_auto_tune_on_the_shoulder_reaches_the_overshoot_window():
+def test_auto_tune_on_the_shoulder_reaches_a_stable_response():
     target = TuneTarget()
     default = ROBOT.joints[1].gains
-    tuning = tune_joint(sim_factory(), 1, PayloadClass("light", 100.0), default, default, target)
+    start = Gains(24.0, 0.5, 0.02)  # stiff and underdamped: about 20 % overshoot
+    tuning = tune_joint(sim_factory(), 1, PayloadClass("light", 100.0), start, default, target)
     low, high = target.overshoot_pct
-    assert not tuning.initial.meets  # the shipped gains are overdamped: ~1 % overshoot
+    assert not tuning.initial.meets
     assert tuning.best.meets
     assert low <= tuning.best.metrics.overshoot_pct <= high
     assert tuning.best.metrics.settling_time_s <= target.settling_s
@@ -92,11 +92,11 @@ def test_budget_must_allow_one_run():
 
 
 def test_both_directions_judges_the_worse_step():
-    gains = Gains(60.0, 100.0, 1.0)  # near the window: a step down overshoots more
+    gains = Gains(24.0, 0.5, 0.02)  # underdamped: gravity makes up and down differ
     one, up = evaluate(sim_factory(), 1, gains, 0.0, TuneTarget())
     both, responses = evaluate(sim_factory(), 1, gains, 0.0, TuneTarget(both_directions=True))
     assert len(up) == 1 and len(responses) == 2
-    assert responses[1].test.step_rad == pytest.approx(-math.radians(20.0))
+    assert responses[1].test.step_rad == pytest.approx(-TuneTarget().step_rad)
     assert both.cost >= one.cost
 
 
@@ -106,3 +106,20 @@ def test_the_box_never_exceeds_what_the_pid_config_server_accepts():
     low, high = _box(Gains(900.0, 900.0, 90.0), 1)
     assert (np.exp(high) <= limits + 1e-9).all()
     assert (low <= high).all()
+
+
+def test_the_seeds_manual_procedure_works_on_the_simulator():
+    """kp alone reaches 10-20 % overshoot; then ki removes the steady-state error; then kd
+    gives a response that settles with less overshoot than kp alone."""
+    from arborist.drivers.homing import connect_homed
+    from arborist.tuning.procedure import walk
+
+    with connect_homed("sim", poll_ms=2) as robot:
+        result = walk(robot, 1)
+    kp_only, with_ki, with_kd = (stage.chosen for stage in result.stages)
+    assert kp_only.gains[1][1] == 0.0 and kp_only.gains[2][1] == 0.0
+    assert 10.0 <= kp_only.metrics.overshoot_pct <= 20.0
+    assert abs(with_ki.metrics.steady_state_error_rad) <= with_ki.metrics.band_rad
+    assert with_kd.metrics.settled
+    assert with_kd.metrics.overshoot_pct < kp_only.metrics.overshoot_pct
+    assert result.gains is not None and result.gains.kd > 0

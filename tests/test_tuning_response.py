@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from arborist.drivers import connect
+from arborist.drivers.homing import connect_homed
 from arborist.robot import Gains, RobotDescription
 from arborist.tuning import StepTest, joint_index, run_step
 
@@ -19,7 +20,7 @@ STEP = math.radians(20.0)
 @pytest.mark.parametrize("payload_kg", [0.0, 0.2])
 def test_default_gains_give_a_sane_step_response(joint, gravity_compensation, payload_kg):
     test = StepTest(joint, STEP, gravity_compensation=gravity_compensation, payload_kg=payload_kg)
-    with connect("sim", poll_ms=2) as robot:
+    with connect_homed("sim", poll_ms=2) as robot:
         response = run_step(robot, test)
     m = response.metrics
     assert 0.02 < m.rise_time_s < 0.3  # torque-limited: faster than 20 deg in 20 ms is impossible
@@ -33,7 +34,7 @@ def test_default_gains_give_a_sane_step_response(joint, gravity_compensation, pa
 
 def test_the_recording_is_in_robot_time_from_the_step():
     test = StepTest(1, -STEP, duration_s=0.5, sample_s=0.002)
-    with connect("sim", poll_ms=2) as robot:
+    with connect_homed("sim", poll_ms=2) as robot:
         response = run_step(robot, test)
     assert response.t_s[0] == 0.0
     assert response.t_s[-1] == pytest.approx(0.5)
@@ -44,14 +45,14 @@ def test_the_recording_is_in_robot_time_from_the_step():
 
 
 def test_low_damping_overshoots_more_than_the_defaults():
-    with connect("sim", poll_ms=2) as robot:
-        soft = run_step(robot, StepTest(2, STEP, gains=Gains(40.0, 60.0, 0.5))).metrics
-        default = run_step(robot, StepTest(2, STEP)).metrics
+    with connect_homed("sim", poll_ms=2) as robot:
+        soft = run_step(robot, StepTest(2, 0.1, gains=Gains(24.0, 0.0, 0.0))).metrics
+        default = run_step(robot, StepTest(2, 0.1)).metrics
     assert soft.overshoot_pct > default.overshoot_pct + 10.0
 
 
 def test_gains_options_and_payload_are_restored_afterwards():
-    with connect("sim", poll_ms=2) as robot:
+    with connect_homed("sim", poll_ms=2) as robot:
         robot.plant.set_payload(0.05)
         before = (robot.kp.copy(), robot.ki.copy(), robot.kd.copy(), dict(robot.settings))
         test = StepTest(
@@ -103,7 +104,7 @@ def test_joints_are_named_or_numbered():
 
 
 def test_an_arm_away_from_the_start_pose_gets_there_smoothly():
-    with connect("sim", poll_ms=2) as robot:
+    with connect_homed("sim", poll_ms=2) as robot:
         robot.move_joints([0.6, 1.2, 0.5])
         robot.sleep(1.5)
         robot.commands.clear()

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from arborist.drivers import connect
+from arborist.drivers.homing import connect_homed
 from arborist.robot import (
     Gains,
     GainScheduleEntry,
@@ -90,7 +91,7 @@ def test_apply_for_payload_sends_nothing_for_an_uncovered_mass(scheduled):
 def test_apply_for_payload_reaches_the_simulated_firmware(scheduled):
     # The simulator is built from the copy, schedule and all; the driver checks that the
     # firmware's pid_config reply echoes the gains sent.
-    with connect("sim", robot=scheduled) as robot:
+    with connect_homed("sim", robot=scheduled) as robot:
         assert apply_for_payload(robot, 50.0) == "light"
         np.testing.assert_array_equal(robot.kp, [65.0, 70.0, 45.0])
         assert [c.name for c in robot.commands][-1] == "set_gains"

@@ -71,7 +71,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.add_argument("--robot", default="rbe3001", help="built-in robot name or description file")
     tune.add_argument("--device", choices=("sim", "hid"), default="sim", help="sim (default) | hid")
     tune.add_argument("--joint", help="base | shoulder | elbow | 0..2 (--auto default: all)")
-    tune.add_argument("--step", type=float, default=20.0, help="step size, deg, signed (20)")
+    tune.add_argument(
+        "--step", type=float, default=None,
+        help="step size, deg, signed (step tests 20; --auto 5.73, i.e. 0.1 rad)",
+    )  # fmt: skip
     tune.add_argument(
         "--payload",
         type=_grams,
@@ -82,7 +85,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--gains",
         type=_gains,
         action="append",
-        help="KP,KI,KD for the joint (N·m/rad, N·m/(rad·s), N·m·s/rad); repeat to compare "
+        help="KP,KI,KD for the joint (servo command per rad: 1/rad, 1/(rad·s), s/rad); repeat "
+        "to compare "
         "(default: the description's gains)",
     )
     gc = tune.add_mutually_exclusive_group()
@@ -104,6 +108,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.add_argument("--seed", type=int, default=0, help="simulator noise seed (0)")
     tune.add_argument("--plot", help="PNG to write (tune-JOINT.png; --auto: tune-auto.png)")
     tune.add_argument("--csv", help="CSV to write (tune-JOINT.csv; --auto: tune-auto.csv)")
+    tune.add_argument(
+        "--manual",
+        action="store_true",
+        help="walk the seed's procedure on --joint: kp alone to 10-20 %% overshoot on a 0.1 rad "
+        "step, then ki, then kd; prints every try and plots the walk",
+    )
     auto = tune.add_argument_group("auto-tuning (simulator only)")
     auto.add_argument("--auto", action="store_true", help="search a gain schedule")
     auto.add_argument(
@@ -114,8 +124,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     auto.add_argument(
         "--overshoot",
         type=_window,
-        default=(10.0, 20.0),
-        help="target overshoot window, %% (10,20)",
+        default=(0.0, 10.0),
+        help="target overshoot window of the final gains, %% (0,10: a stable response)",
     )
     auto.add_argument(
         "--settling", type=_positive, default=0.3, help="target settling time, s (0.3)"
@@ -151,21 +161,26 @@ def run_tune(args: argparse.Namespace) -> int:
 
     try:
         description = load_robot(args.robot)
+        if args.auto and args.manual:
+            return _error("--manual and --auto do not go together")
         if args.auto:
             return _run_auto(args, description)
+        if args.manual:
+            return _run_procedure(args, description)
         return _run_manual(args, description)
     except (RobotDescriptionError, GainScheduleError, DeviceError, ValueError) as error:
         return _error(str(error))
 
 
 def _connect(args: argparse.Namespace, description):
-    from arborist.drivers import connect
+    """The arm to step: the board (calibrated), or a fresh simulated arm homed at power-up."""
+    from arborist.drivers.homing import connect_homed
     from arborist.robot import builtin_robot_path
 
     if args.device == "hid":
-        return connect("hid", robot=description)
+        return connect_homed("hid", robot=description)
     builtin = Path(description.source).resolve() == builtin_robot_path().resolve()
-    return connect("sim", robot=None if builtin else description, seed=args.seed, poll_ms=2)
+    return connect_homed("sim", robot=None if builtin else description, seed=args.seed, poll_ms=2)
 
 
 def _run_manual(args: argparse.Namespace, description) -> int:
@@ -177,9 +192,12 @@ def _run_manual(args: argparse.Namespace, description) -> int:
         plot_steps,
         write_csv,
     )
+    from arborist.tuning.response import DEFAULT_STEP_DEG
 
     if args.output or args.in_place:
         return _error("--output and --in-place go with --auto")
+    if args.step is None:
+        args.step = DEFAULT_STEP_DEG
     joint = joint_index(description, args.joint if args.joint is not None else "shoulder")
     name = description.joints[joint].name
     gain_sets = args.gains or [description.joints[joint].gains]
@@ -232,6 +250,45 @@ def _run_manual(args: argparse.Namespace, description) -> int:
     return EXIT_OK
 
 
+def _run_procedure(args: argparse.Namespace, description) -> int:
+    """Walk the seed's manual procedure (arborist.tuning.procedure) and plot every stage."""
+    from arborist.tuning import joint_index
+    from arborist.tuning.procedure import PROCEDURE_STEP_RAD, walk
+    from arborist.tuning.report import METRIC_HEADERS, format_table, metric_cells, plot_steps
+
+    if args.gains or args.output or args.in_place:
+        return _error("--manual finds the gains itself (no --gains, --output or --in-place)")
+    joint = joint_index(description, args.joint if args.joint is not None else "shoulder")
+    name = description.joints[joint].name
+    rows = []
+
+    def on_try(stage: str, response) -> None:
+        j = response.joint
+        gains = ",".join(f"{g[j]:.4g}" for g in response.gains)
+        rows.append([stage, gains, *metric_cells(response)])
+        print(f"  {stage:9} kp,ki,kd={gains:20} overshoot {response.metrics.overshoot_pct:5.1f} %")
+
+    print(f"{name}: the manual procedure on a {PROCEDURE_STEP_RAD:g} rad step ({args.device})")
+    with _connect(args, description) as robot:
+        result = walk(robot, joint, duration_s=args.duration, on_try=on_try)
+    print(format_table(["stage", "kp,ki,kd", *METRIC_HEADERS], rows))
+    panels = [(f"{name}: {stage.name}", stage.tries) for stage in result.stages]
+    plot = plot_steps(
+        panels, args.plot or f"tune-manual-{name}.png", columns=len(panels),
+        title=f"{name}: kp alone to 10-20 % overshoot, then ki, then kd",
+    )  # fmt: skip
+    print(f"wrote {plot}")
+    for stage in result.stages:
+        chosen = stage.gains
+        print(f"{stage.name:9}: " + (f"kp={chosen.kp:.4g} ki={chosen.ki:.4g} kd={chosen.kd:.4g}"
+                                     if chosen else "nothing met this stage"))  # fmt: skip
+    if result.gains is None:
+        return _error(f"the procedure stopped at '{result.stages[-1].name}'")
+    g = result.gains
+    print(f"put into your description: gains: {{kp: {g.kp:.4g}, ki: {g.ki:.4g}, kd: {g.kd:.4g}}}")
+    return EXIT_OK
+
+
 def _run_auto(args: argparse.Namespace, description) -> int:
     from arborist.tuning import (
         DEFAULT_BUDGET,
@@ -242,6 +299,7 @@ def _run_auto(args: argparse.Namespace, description) -> int:
         tune_schedule,
         write_schedule,
     )
+    from arborist.tuning.procedure import PROCEDURE_STEP_RAD
     from arborist.tuning.schedule import check_output
 
     if args.device != "sim":
@@ -268,10 +326,11 @@ def _run_auto(args: argparse.Namespace, description) -> int:
         if args.gravity_comp is None
         else args.gravity_comp
     )
+    step_deg = math.degrees(PROCEDURE_STEP_RAD) if args.step is None else args.step
     target = TuneTarget(
         overshoot_pct=args.overshoot,
         settling_s=args.settling,
-        step_rad=math.radians(args.step),
+        step_rad=math.radians(step_deg),
         gravity_compensation=gravity_comp,
         duration_s=max(1.0, 2.0 * args.settling),
         both_directions=args.both_directions,
@@ -292,7 +351,7 @@ def _run_auto(args: argparse.Namespace, description) -> int:
     low, high = args.overshoot
     print(
         f"auto-tuning on the simulator: overshoot {low:g}-{high:g} %, settling <= "
-        f"{args.settling:g} s, {args.step:+g} deg steps, gravity feed-forward "
+        f"{args.settling:g} s, {step_deg:+.3g} deg steps, gravity feed-forward "
         f"{'on' if gravity_comp else 'off'}, {budget} runs per joint and class"
     )
     result = tune_schedule(description, factory, classes, joints, target, budget, progress)

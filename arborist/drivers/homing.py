@@ -171,3 +171,25 @@ def ensure_calibrated(
     )
     calibrate_arm(robot)
     return "homed at power-up"
+
+
+def connect_homed(kind: str = "sim", **options) -> Robot:
+    """A connected arm ready to move: on sim a fresh simulated arm (its flash not kept) homed at
+    its power-up pose, not stored; on hid the board, which must be calibrated (NotCalibrated
+    otherwise). For tools that run many short experiments (tuning)."""
+    from arborist.drivers import connect
+
+    if kind == "sim":
+        options.setdefault("persist", False)
+    robot = connect(kind, **options)
+    try:
+        if not robot.status().calibrated:
+            if robot.kind == "hid":
+                raise NotCalibrated(
+                    "the arm is not calibrated: run `arborist calibrate arm --device hid` first"
+                )
+            calibrate_arm(robot, store=False)
+    except BaseException:
+        robot.close()
+        raise
+    return robot

@@ -82,7 +82,7 @@ class LockstepLink:
 
     def go_silent(self, seconds: float) -> None:
         """Let `seconds` of simulated time pass with no report from the host (watchdog tests)."""
-        self.transport.step(int(round(seconds * 1000.0)))
+        self.transport.step(round(seconds * 1000.0))
 
     def raise_pending(self) -> None:
         """Lockstep errors surface where they happen; nothing is ever pending."""

@@ -1,23 +1,22 @@
 """Auto-tuning on the firmware simulator: gains per joint and payload class from step responses.
 
-The seed's manual procedure (raise kp to 10-20 % overshoot, then ki, then kd) assumes overshoot
-grows with kp alone. On this arm the motors saturate for any useful step, and with kd = 0 the
-overshoot stays above 60 % whatever kp is: the overshoot is set by the ratio of kp to kd. So the
-search is a Nelder-Mead minimisation (scipy.optimize) over log(kp), log(ki), log(kd) inside a box
-around the description's gains, of a cost built from the step metrics:
+The target follows the seed: the final gains give a stable response (settled within the target
+time, little overshoot, no steady-state error; `TuneTarget`). The seed's 10-20 % overshoot is the
+kp-only stage of its manual procedure, which `arborist.tuning.procedure` walks. The search is a
+Nelder-Mead minimisation (scipy.optimize) over log(kp), log(ki), log(kd) inside a box around the
+description's gains (servo command per rad: kp 1/rad, ki 1/(rad·s), kd s/rad), of a cost built
+from the step metrics:
 
     cost = distance of the overshoot outside the target window, per 5 %
          + settling time / target settling time (unsettled: record length / target + 2)
          + |steady-state error| / settling band
 
-on a step of `TuneTarget.step_rad` (signed; positive raises the shoulder). With `both_directions` a
-candidate is judged by the worse of that step and its mirror. The two differ: the firmware's gravity
-feed-forward holds the links but not the payload (the protocol has no payload field), and with the
-motors saturated, gravity works against the braking at the end of a step down, so near 10-20 %
-overshoot a step down overshoots more; often no single set of gains puts both in the window, which
-is why one direction is the default. Each evaluation is one fresh simulator run in simulated time
-(~25 ms of CPU), and the number of evaluations per joint and class is capped by `budget`, so a whole
-schedule takes seconds. A class's search starts from the previous class's result.
+on a small step of `TuneTarget.step_rad` (0.1 rad by default: a large step saturates the servo
+and says little about the gains; signed, positive raises the shoulder). With `both_directions` a
+candidate is judged by the worse of that step and its mirror (gravity helps one and hinders the
+other). Each evaluation is one fresh simulated arm, homed at power-up, in simulated time, and the
+number of evaluations per joint and class is capped by `budget`, so a whole schedule takes
+seconds. A class's search starts from the previous class's result.
 """
 
 from __future__ import annotations
@@ -29,26 +28,33 @@ from pathlib import Path
 
 import numpy as np
 
-from arborist.drivers import CODEC, Robot, connect
+from arborist.drivers import CODEC, Robot
+from arborist.drivers.homing import connect_homed
 from arborist.robot import Gains, GainScheduleEntry, RobotDescription, builtin_robot_path
 from arborist.tuning.metrics import StepMetrics
-from arborist.tuning.response import DEFAULT_STEP_DEG, StepResponse, StepTest, run_step
+from arborist.tuning.procedure import PROCEDURE_STEP_RAD
+from arborist.tuning.response import StepResponse, StepTest, run_step
 from arborist.tuning.schedule import DEFAULT_CLASSES, PayloadClass, check_classes
 
 DEFAULT_BUDGET = 24
 BOX = (0.1, 4.0)
 """The search box, as factors of the description's gains (kp, ki, kd each)."""
 GAIN_FLOOR = (1.0, 0.5, 0.02)
-"""Lowest kp, ki, kd searched (N·m/rad, N·m/(rad·s), N·m·s/rad), whatever the description says."""
+"""Lowest kp, ki, kd searched (1/rad, 1/(rad·s), s/rad), whatever the description says."""
 
 
 @dataclass(frozen=True)
 class TuneTarget:
-    """What a tuned step response must show: overshoot window (%) and settling time (s)."""
+    """What a tuned step response must show: overshoot window (%) and settling time (s).
 
-    overshoot_pct: tuple[float, float] = (10.0, 20.0)
+    The default is the seed's goal for the final gains, a stable response: settled within
+    0.3 s, at most 10 % overshoot, no steady-state error. (10-20 % is the kp-only stage of the
+    manual procedure, arborist.tuning.procedure, not a target for the final gains.)
+    """
+
+    overshoot_pct: tuple[float, float] = (0.0, 10.0)
     settling_s: float = 0.3
-    step_rad: float = math.radians(DEFAULT_STEP_DEG)
+    step_rad: float = PROCEDURE_STEP_RAD
     gravity_compensation: bool = True
     duration_s: float = 1.0
     both_directions: bool = False
@@ -122,7 +128,7 @@ def sim_factory(description: RobotDescription | None = None, seed: int = 0) -> R
         description = None  # the simulator's own built-in copy of the shipped arm
 
     def make() -> Robot:
-        return connect("sim", robot=description, seed=seed, poll_ms=2)
+        return connect_homed("sim", robot=description, seed=seed, poll_ms=2)
 
     return make
 

@@ -147,12 +147,14 @@ def run_step(robot: Robot, test: StepTest) -> StepResponse:
     saved_gc = bool(robot.settings["gravity_compensation"])
     plant = robot.plant
     saved_payload = float(getattr(plant, "payload_kg", 0.0)) if plant is not None else 0.0
+    saved_told = float(robot.settings["payload_kg"])  # what the firmware was told it holds
     rows: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
     try:
         robot.set_gains(kp, ki, kd)
         robot.configure(gravity_compensation=test.gravity_compensation)
         if plant is not None:
             plant.set_payload(test.payload_kg)
+        robot.set_payload(test.payload_kg)  # the firmware's gravity feed-forward holds it
         _approach(robot, start, test.sample_s)
         robot.sleep(test.settle_s)
         robot.move_joints(target)
@@ -167,11 +169,11 @@ def run_step(robot: Robot, test: StepTest) -> StepResponse:
                 rows.append((status.time_s - t0, status.q, status.qd, status.torque))
     except BaseException:
         try:  # best effort: the original error is the one to report
-            _restore(robot, saved, saved_gc, saved_payload)
+            _restore(robot, saved, saved_gc, saved_payload, saved_told)
         except Exception:
             pass
         raise
-    _restore(robot, saved, saved_gc, saved_payload)
+    _restore(robot, saved, saved_gc, saved_payload, saved_told)
     return StepResponse(
         test=test,
         t_s=np.array([r[0] for r in rows]),
@@ -208,9 +210,12 @@ def _approach(robot: Robot, start: np.ndarray, period_s: float) -> None:
     robot.move_joints(start)
 
 
-def _restore(robot: Robot, gains: tuple, gravity_compensation: bool, payload_kg: float) -> None:
-    """Put back the gains, the feed-forward option and the payload."""
+def _restore(
+    robot: Robot, gains: tuple, gravity_compensation: bool, payload_kg: float, told_kg: float
+) -> None:
+    """Put back the gains, the feed-forward option, the firmware's payload and the plant's."""
     robot.set_gains(*gains)
     robot.configure(gravity_compensation=gravity_compensation)
+    robot.set_payload(told_kg)
     if robot.plant is not None:
         robot.plant.set_payload(payload_kg)
