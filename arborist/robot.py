@@ -39,7 +39,8 @@ class LoadCell:
 
 @dataclass(frozen=True)
 class Gains:
-    """PID gains on joint angle: kp in N·m/rad, ki in N·m/(rad·s), kd in N·m·s/rad."""
+    """PID gains on joint angle giving the servo command u in [-1, 1] (-1 = 1.3 ms, 0 = stop,
+    +1 = 1.7 ms): kp in 1/rad, ki in 1/(rad·s), kd in s/rad."""
 
     kp: float
     ki: float

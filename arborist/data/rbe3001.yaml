@@ -18,7 +18,7 @@ description: RBE 3001 three-joint elbow manipulator (base yaw, shoulder and elbo
 # AS5055A-class magnetic encoder, 12 bits (course firmware's AS5050 driver decodes 12 bits).
 # Each sits on its joint's shaft, 1:1 with the joint (inferred from the CAD).
 encoder_ticks_per_rev: 4096
-gravity_m_s2: 9.81
+gravity_m_s2: 9.81                  # standard gravity (use your lab's if you weigh precisely)
 
 # The joint servos' drive (shared by the three joints): continuous-rotation hobby servos whose
 # pulse width is a speed/effort command. The firmware's servo command u in [-1, 1] maps to
@@ -140,8 +140,10 @@ gripper:
   pwm_period_ms: 5.0                # team: the course's 5 ms (one team used 20 ms)
   feedback: none
 
+# The firmware's build-time defaults (arborist's choices, not the course firmware's 400 Hz loop);
+# the host may change watchdog_ms, load_cell_samples and gravity_compensation at run time.
 firmware:
   control_rate_hz: 1000
   watchdog_ms: 200
-  load_cell_samples: 16
+  load_cell_samples: 16               # teams: averaging matters for weighing (noise ~2-3 counts)
   gravity_compensation: true

@@ -40,7 +40,8 @@ pub struct LoadCell {
     pub noise_counts: f64,
 }
 
-/// PID gains on joint angle: kp N·m/rad, ki N·m/(rad·s), kd N·m·s/rad.
+/// PID gains on joint angle giving the servo command u in [-1, 1]: kp 1/rad, ki 1/(rad·s),
+/// kd s/rad.
 #[derive(Debug, Clone, Copy, Deserialize)]
 pub struct Gains {
     pub kp: f64,
