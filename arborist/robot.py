@@ -7,6 +7,7 @@ A malformed file raises `RobotDescriptionError`, whose message names the file, l
 
 from __future__ import annotations
 
+import datetime
 import math
 from dataclasses import dataclass
 from importlib import resources
@@ -392,7 +393,11 @@ def _calibration(reader: _Reader, data: Any, ticks_per_rev: int) -> Calibration:
                 (*path, "home_offset_ticks", i), f"must be in 0..{ticks_per_rev}, got {ticks:g}"
             )
     date = reader.get(data, path, "date")
-    return Calibration(home_offset_ticks=offsets, date=str(date))
+    if isinstance(date, datetime.date):
+        date = date.isoformat()
+    if not isinstance(date, str) or not date.strip():
+        raise reader.fail((*path, "date"), f"expected a date such as 2026-12-15, got {date!r}")
+    return Calibration(home_offset_ticks=offsets, date=date)
 
 
 def _joint(reader: _Reader, data: Any, path: tuple, supply_v: float) -> Joint:

@@ -278,3 +278,6 @@ def test_a_written_calibration_loads_and_a_bad_one_is_named(tmp_path):
     bad = good.replace("4000", "4096")
     with pytest.raises(RobotDescriptionError, match=r"calibration.home_offset_ticks\[2\]"):
         load_robot(_write(tmp_path, _default_text() + bad))
+    undated = good.replace("2026-12-15", "")
+    with pytest.raises(RobotDescriptionError, match=r"calibration.date: expected a date"):
+        load_robot(_write(tmp_path, _default_text() + undated))
