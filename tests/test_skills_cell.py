@@ -184,8 +184,10 @@ def test_loading_any_text_raises_only_world_errors(tmp_path_factory, text):
         pass
 
 
-def test_on_the_sim_the_firmware_itself_reports_the_jaw_blocked_by_the_object():
-    robot = connect("sim", seed=2)
+def test_on_the_sim_the_jaw_stops_on_the_object_but_the_board_reports_only_its_command():
+    from arborist.drivers.homing import connect_homed
+
+    robot = connect_homed("sim", seed=2)
     world = world_from_text(WORLD, "w.yaml")
     cell = Cell(world, robot, ARM, max_opening_m=MAX_OPENING_M)
     obj = world.object("cube")
@@ -194,11 +196,12 @@ def test_on_the_sim_the_firmware_itself_reports_the_jaw_blocked_by_the_object():
     close(robot, cell)
     assert cell.held is obj
     width = 0.03 / MAX_OPENING_M
-    assert abs(robot.status().gripper_opening - width) < 0.02
-    assert cell.jaw_opening(robot.status().gripper_opening) == robot.status().gripper_opening
+    assert abs(robot.plant.true_state()["gripper_opening"] - width) < 0.02  # the jaw, blocked
+    assert robot.status().gripper_opening == 0.0  # no jaw sensor: the last command (closed)
     robot.open_gripper()
     run(robot, cell, 0.4)
-    assert cell.held is None and robot.status().gripper_opening > 0.9
+    assert cell.held is None and robot.status().gripper_opening == 1.0
+    assert robot.plant.true_state()["gripper_opening"] > 0.9
     robot.close()
 
 

@@ -127,9 +127,13 @@ def test_an_object_taken_away_is_not_found(fault_run):
 def test_an_object_out_of_reach_fails_with_the_kinematics_reason(fault_run):
     h = fault_run
     entry = by_truth(h)["blue-heavy"]
-    (failure,) = entry["failures"]
-    assert failure["reason"].startswith("unreachable") and "exceeds reach" in failure["reason"]
-    assert failure["node"] == "approach" and failure["attempts"] == 3
+    # Each retry locates the object afresh (camera noise), so the distance in the reason may
+    # differ in its last digit between attempts: the same failure, counted over the entries.
+    failures = entry["failures"]
+    for failure in failures:
+        assert failure["reason"].startswith("unreachable") and "exceeds reach" in failure["reason"]
+        assert failure["node"] == "approach"
+    assert sum(f.get("attempts", 1) for f in failures) == 3
     assert "measured" not in entry
 
 
