@@ -29,7 +29,9 @@ def follow(robot, motion, period_s=0.01, limit_s=10.0):
 
 @pytest.mark.parametrize("device", ["mock", "sim"])
 def test_a_chain_of_moves_reaches_its_goal_at_the_planned_speed(device):
-    robot = connect(device, seed=1)
+    from arborist.drivers.homing import connect_homed
+
+    robot = connect_homed(device, seed=1)  # a simulated arm starts uncalibrated: home it
     waypoints = [np.radians([30.0, 20.0, 40.0]), np.radians([-20.0, 70.0, 10.0])]
     motion = JointMotion(robot, ROBOT, waypoints)
     start = robot.status().q
