@@ -27,6 +27,8 @@ class EchoTransport:
 
     def __init__(self):
         fields = {f.name: 1.0 for f in CODEC.spec.servers["status"].reply}
+        bits = CODEC.spec.flags
+        fields["flags"] = float(1 << bits["calibrated"] | 1 << bits["enabled"])
         self.status = CODEC.encode_reply("status", fields)
         self.setpoint = CODEC.encode_reply("setpoint", fields)
         self.config = None
@@ -86,9 +88,9 @@ def main() -> None:
     )
 
     try:
-        from arborist.drivers import connect
+        from arborist.drivers.homing import connect_homed
 
-        sim = connect("sim")
+        sim = connect_homed("sim")
     except Exception as error:  # the extension is optional for this benchmark
         print(f"\nsimulator not available ({error}); skipped the through-the-sim figures")
         return
@@ -114,9 +116,9 @@ def main() -> None:
 def background_polling(q, seconds: float = 2.0) -> None:
     """The poller thread of the real board's link (here on the wall-clock sim): its exchange
     rate while the caller is busy reading status and sending setpoints (target >= 200 Hz)."""
-    from arborist.drivers import connect
+    from arborist.drivers.homing import connect_homed
 
-    with connect("sim", realtime=True) as robot:
+    with connect_homed("sim", realtime=True) as robot:
         link = robot.link
         calls = 0
         start_exchanges = link.exchanges

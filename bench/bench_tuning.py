@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from arborist.drivers import connect
+from arborist.drivers.homing import connect_homed
 from arborist.motion import fastest
 from arborist.robot import RobotDescription
 from arborist.tuning import DEFAULT_BUDGET, sim_factory, tune_schedule
@@ -36,7 +36,7 @@ SETTLE_BAND_RAD = 0.003
 def run_moves(gains, payload_kg: float, gravity_compensation: bool, seed: int) -> dict:
     """Stream the move set with per-joint gains (kp, ki, kd arrays); return the figures."""
     description = RobotDescription.default()
-    with connect("sim", seed=seed, poll_ms=5) as robot:
+    with connect_homed("sim", seed=seed, poll_ms=5) as robot:
         robot.set_gains(*gains)
         robot.configure(gravity_compensation=gravity_compensation)
         robot.plant.set_payload(payload_kg)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +69,7 @@ def flag_decoder(codec: Codec):
     fault = tuple(spec_flags[f"encoder_fault[{j}]"] for j in range(JOINTS))
     limit = tuple(spec_flags[f"limit_stop[{j}]"] for j in range(JOINTS))
 
+    @functools.lru_cache(maxsize=1024)  # a board reports few distinct flag words
     def decode(flags: int) -> dict:
         return {
             "watchdog_hold": bool(flags >> watchdog & 1),
@@ -117,5 +119,5 @@ class StatusDecoder:
             flags=flags,
             uptime_s=float(raw[self._uptime]),
             gripper_command=gripper,
-            **self._decode_flags(flags),
+            **self._decode_flags(flags),  # a cached dict: read, never changed
         )
