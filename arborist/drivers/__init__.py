@@ -12,6 +12,7 @@ Everything above the drivers talks to a `Robot` and cannot tell which it has, ex
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -91,9 +92,15 @@ _OPTIONS = {
 }
 
 
+@functools.lru_cache(maxsize=1)
+def _default_description() -> RobotDescription:
+    """The built-in description, parsed once (it is immutable; connections share it)."""
+    return RobotDescription.default()
+
+
 def _description(robot: RobotDescription | str | Path | None) -> RobotDescription:
     if robot is None:
-        return RobotDescription.default()
+        return _default_description()
     if isinstance(robot, RobotDescription):
         return robot
     return load_robot(robot)

@@ -173,14 +173,26 @@ def ensure_calibrated(
     return "homed at power-up"
 
 
+_HOMED_FLASH: dict[tuple, bytes] = {}
+"""Per simulated arm (description, arm_seed), the flash of one homing: later connections power up
+calibrated from it, as a real arm does after `calibrate arm`, without homing again."""
+
+
 def connect_homed(kind: str = "sim", **options) -> Robot:
-    """A connected arm ready to move: on sim a fresh simulated arm (its flash not kept) homed at
-    its power-up pose, not stored; on hid the board, which must be calibrated (NotCalibrated
-    otherwise). For tools that run many short experiments (tuning)."""
+    """A connected arm ready to move: on sim a fresh simulated arm (its flash not kept on disk)
+    calibrated as if homed at its power-up pose; on hid the board, which must be calibrated
+    (NotCalibrated otherwise). For tools that run many short experiments (tuning)."""
     from arborist.drivers import connect
 
+    key = None
     if kind == "sim":
         options.setdefault("persist", False)
+        robot_arg = options.get("robot")
+        source = getattr(robot_arg, "source", robot_arg)
+        key = (str(source), options.get("arm_seed", 0), repr(options.get("sim_options")))
+        if key in _HOMED_FLASH:
+            options["sim_options"] = {**(options.get("sim_options") or {}),
+                                      "flash": _HOMED_FLASH[key]}  # fmt: skip
     robot = connect(kind, **options)
     try:
         if not robot.status().calibrated:
@@ -188,7 +200,10 @@ def connect_homed(kind: str = "sim", **options) -> Robot:
                 raise NotCalibrated(
                     "the arm is not calibrated: run `arborist calibrate arm --device hid` first"
                 )
-            calibrate_arm(robot, store=False)
+            calibrate_arm(robot, average_s=0.1)
+            firmware = getattr(getattr(robot.link, "transport", None), "firmware", None)
+            if key is not None and firmware is not None:
+                _HOMED_FLASH[key] = bytes(firmware.flash())
     except BaseException:
         robot.close()
         raise
