@@ -14,6 +14,7 @@ from arborist.drivers import (
     DeviceNotFound,
     DeviceRejected,
     DeviceTimeout,
+    NotCalibrated,
     PermissionDenied,
     connect,
     list_hid_devices,
@@ -293,3 +294,28 @@ def test_a_setpoint_the_board_rejects_is_raised_by_the_next_call():
         fake.board.reject_setpoints = False
         robot.sleep(0.02)  # the fault was reported once; the link goes on
         assert robot.stop() is True
+
+
+def test_connect_sends_the_descriptions_polarity_and_the_payload_slot(tmp_path):
+    from arborist.drivers.description_file import user_copy, write_fields
+
+    fake = FakeHid()
+    with connect("hid", hid_module=fake) as robot:
+        assert fake.board.config["polarity_mask"] == 0
+        robot.set_payload(0.25)
+        assert fake.board.config["payload_kg"] == pytest.approx(0.25)
+    arm = user_copy(tmp_path / "arm.yaml")
+    write_fields(arm, {("joints", 1, "motor_polarity"): -1, ("joints", 2, "encoder_polarity"): -1})
+    with connect("hid", robot=arm, hid_module=fake):
+        assert fake.board.config["polarity_mask"] == (1 << 1) | (1 << (3 + 2))
+
+
+def test_an_uncalibrated_board_is_never_enabled_by_the_host():
+    fake = FakeHid()
+    fake.board.calibrated = False
+    with connect("hid", hid_module=fake) as robot:
+        with pytest.raises(NotCalibrated):
+            robot.move_joints(ROBOT.home_rad)
+        assert robot.stop()  # holds by putting the drives at stop
+    sent = [CODEC.decode_request(w[1:]) for w in fake.board.writes if w[1] == 37]
+    assert sent and all(m.fields["enable"] == 0 for m in sent)
