@@ -281,3 +281,22 @@ def test_a_written_calibration_loads_and_a_bad_one_is_named(tmp_path):
     undated = good.replace("2026-12-15", "")
     with pytest.raises(RobotDescriptionError, match=r"calibration.date: expected a date"):
         load_robot(_write(tmp_path, _default_text() + undated))
+
+
+_TEXT = _default_text()
+
+
+@settings(max_examples=200, deadline=None)
+@given(at=st.integers(0, len(_TEXT) - 1), char=st.sampled_from(list("0-9.x:[]{}, \n-#")))
+def test_any_one_character_corruption_loads_or_names_file_and_line(at, char):
+    """A typo anywhere (drive, servo, gear, polarity...) gives a description or a located error."""
+    text = _TEXT[:at] + char + _TEXT[at + 1 :]
+    try:
+        data, locations = parse_yaml(text, "fuzz.yaml")
+        robot = parse_robot(data, locations)
+    except (RobotDescriptionError, ValueError) as error:
+        assert str(error).startswith("fuzz.yaml")
+    else:
+        for joint in robot.joints:
+            assert joint.stall_torque_nm > 0 and joint.no_load_speed_rad_s > 0
+            assert joint.motor_polarity in (1, -1) and joint.encoder_polarity in (1, -1)
