@@ -30,9 +30,9 @@ class Grasp(MotionSkill):
                        doc="without one: the least held mass that counts as a grasp")  # fmt: skip
     lift_m = Param(float, 0.015, unit="m", minimum=0.005, maximum=0.05,
                    doc="how far the grasp lifts to weigh")  # fmt: skip
-    window_s = Param(float, 0.15, unit="s", minimum=0.01, maximum=2.0,
+    window_s = Param(float, 0.1, unit="s", minimum=0.01, maximum=2.0,
                      doc="load-cell averaging window, empty and lifted")  # fmt: skip
-    settle_s = Param(float, 0.15, unit="s", minimum=0.0, maximum=2.0,
+    settle_s = Param(float, 0.1, unit="s", minimum=0.0, maximum=2.0,
                      doc="wait after the lift before weighing")  # fmt: skip
     target = Input(dict, doc="the object being grasped")
 

@@ -30,7 +30,7 @@ class Place(MotionSkill):
                     doc="release height above the bin's walls")  # fmt: skip
     min_opening = Param(float, 0.1, minimum=0.0, maximum=1.0,
                         doc="with a jaw sensor: opening below which nothing is held")  # fmt: skip
-    check_s = Param(float, 0.15, unit="s", minimum=0.01, maximum=2.0,
+    check_s = Param(float, 0.1, unit="s", minimum=0.01, maximum=2.0,
                     doc="without one: load-cell averaging before the release")  # fmt: skip
     target = Input(dict, doc="the held object, with colour and weight_class")
 
