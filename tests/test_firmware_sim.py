@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import yaml
 from arborist._firmware import Firmware
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from arborist.robot import RobotDescription
@@ -380,3 +380,30 @@ def test_corrupted_descriptions_load_or_raise_value_error(at: int, char: str) ->
         assert str(error).startswith("robot_yaml")
     else:
         assert len(fw.exchange(report("status"))) == 64
+
+
+FAULT_KINDS = ("parity", "alarm_high", "alarm_low", "error_flag", "bus")
+_moves = st.lists(
+    st.tuples(
+        st.tuples(*[st.floats(j.lower_rad, j.upper_rad) for j in ROBOT.joints]),
+        st.none() | st.tuples(st.integers(0, 2), st.sampled_from(FAULT_KINDS), st.integers(1, 40)),
+        st.integers(5, 80),
+    ),
+    min_size=1,
+    max_size=25,
+)
+
+
+@settings(max_examples=25, deadline=None)
+@given(arm_seed=st.integers(0, 2**32), moves=_moves)
+def test_setpoints_inside_the_limits_with_encoder_faults_never_pass_a_limit(arm_seed, moves):
+    """Whatever encoder faults come between legal setpoints, no joint leaves its limits."""
+    fw = Firmware(seed=arm_seed % 7, arm_seed=arm_seed)
+    home(fw)
+    for target, fault, ms in moves:
+        fw.exchange(setpoint_rad(list(target)))
+        if fault is not None:
+            fw.inject_encoder_fault(*fault)
+        fw.step(ms)
+        for q, joint in zip(fw.true_state()["q_rad"], ROBOT.joints, strict=True):
+            assert joint.lower_rad - 1e-3 <= q <= joint.upper_rad + 1e-3, (joint.name, q)
