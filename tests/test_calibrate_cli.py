@@ -151,3 +151,14 @@ def test_a_run_on_an_uncalibrated_hid_board_is_refused_and_nothing_moves(fresh_s
 
     setpoints = [CODEC.decode_request(w[1:]) for w in fake_hid.board.writes if w[1] == 37]
     assert all(s.fields["enable"] == 0 for s in setpoints)  # nothing was enabled
+
+
+def test_load_cells_that_do_not_feel_the_load_are_a_clear_error_over_hid(
+    fresh_state, fake_hid, capsys
+):
+    assert main(["calibrate", "arm", "--yes", "--device", "hid", "--robot", "arm.yaml"]) == 0
+    args = ["calibrate", "load-cells", "--device", "hid", "--robot", "arm.yaml",
+            "--mass-kg", "0.25", "--yes", "--average-s", "0.1"]  # fmt: skip
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "does not feel the load" in err and "shoulder" in err

@@ -80,3 +80,18 @@ def test_the_cli_exits_0_when_all_pass_and_1_when_a_row_fails(tmp_path, monkeypa
         main(["device", "check", "--sim-fault", "bogus:1"])
     assert exit_info.value.code == 2
     assert "unknown simulator fault 'bogus'" in capsys.readouterr().err
+
+
+def test_over_hid_the_check_runs_and_catches_a_board_without_a_watchdog(monkeypatch, capsys):
+    """The fake hidapi board follows setpoints at once and never holds on silence."""
+    import sys
+
+    from test_drivers_hid import FakeHid
+
+    monkeypatch.setitem(sys.modules, "hid", FakeHid(serials=("ARM-A",)))
+    assert main(["device", "check", "--device", "hid:ARM-A", "--no-limits"]) == 1
+    out = capsys.readouterr().out
+    assert "serial ARM-A" in out and "watchdog     FAIL  silent" in out and "held=False" in out
+    # (the link row's p99 round trip depends on how busy this host is: not asserted)
+    for row in ("calibration", "load cells", "encoders", "polarity"):
+        assert f"{row:12} pass" in out
