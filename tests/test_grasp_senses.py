@@ -49,3 +49,23 @@ def test_the_held_mass_goes_to_the_firmware_and_back_to_zero(dropped_in_transfer
     payloads = [c.args["mass_kg"] for c in dropped_in_transfer.commands("set_payload")]
     assert any(0.02 < m < 0.25 for m in payloads)  # weighed objects of 35..200 g
     assert payloads[-1] == 0.0  # released (or dropped): nothing held at the end
+
+
+def test_with_a_declared_jaw_sensor_grasps_are_judged_by_the_jaw(tmp_path):
+    """A team that adds an opening sensor declares it; the mock then reports the jaw."""
+    from arborist.drivers.description_file import user_copy, write_fields
+
+    arm = user_copy(tmp_path / "arm.yaml")
+    write_fields(arm, {("gripper", "feedback"): "opening_sensor"})
+    missions = ROOT / "missions"
+    text = SORT.read_text().replace("world: worlds/", f"world: {missions}/worlds/")
+    text = text.replace("cameras/", f"{missions}/cameras/")
+    mission = tmp_path / "sort.yaml"
+    mission.write_text(f"robot: {arm}\n" + text)
+    with MissionHarness(mission, device="mock", report_path=tmp_path / "r.json") as h:
+        h.run_until_done()
+    h.assert_outcome("success")
+    objects = h.report.to_dict()["objects"]
+    assert len(objects) == 6 and all(o["done"]["placed"] for o in objects)
+    # The jaw, not a weighing, confirms each grasp: only weigh and place set the payload.
+    assert len(h.commands("set_payload")) == 2 * len(objects)
