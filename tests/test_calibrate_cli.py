@@ -108,6 +108,10 @@ def test_calibrate_errors_are_clear(fresh_state, capsys):
         assert "must be a known weight > 0 kg" in capsys.readouterr().err
     assert main(["calibrate", "load-cells"]) == 1
     assert "at least one known mass" in capsys.readouterr().err
+    args = ["calibrate", "load-cells", "--device", "hid", "--robot", "x.yaml", "--mass-kg", "1"]
+    (fresh_state / "x.yaml").write_text(builtin_robot_path().read_text())
+    assert main(args) == 1
+    assert "no HID device" in capsys.readouterr().err
 
 
 def test_calibrate_load_cells_fits_the_simulated_cells_and_judges_the_weight_classes(
