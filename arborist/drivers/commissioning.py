@@ -87,10 +87,13 @@ def check_link(robot: Robot, exchanges: int = 200) -> Row:
         "median_ms": float(np.median(values)),
         "p99_ms": float(np.percentile(values, 99)),
     }
-    counts, edges = np.histogram(values, bins=8)
+    # Bins from min to p99 (slower outliers counted in the last bin): the shape, not one spike.
+    counts, edges = np.histogram(np.minimum(values, stats["p99_ms"]), bins=8)
+    bars = "".join(" ▁▂▃▄▅▆▇█"[int(np.ceil(8 * c / counts.max()))] for c in counts)
     row = Row("link", detail=(
         f"serial {robot.serial or '?'}; round trip min {stats['min_ms']:.3f} / median "
-        f"{stats['median_ms']:.3f} / p99 {stats['p99_ms']:.3f} ms over {exchanges}"
+        f"{stats['median_ms']:.3f} / p99 {stats['p99_ms']:.3f} ms over {exchanges}, "
+        f"histogram {edges[0]:.3f} |{bars}| {edges[-1]:.3f}+ ms"
     ), data={**stats, "histogram": counts.tolist(), "edges_ms": edges.tolist()})  # fmt: skip
     if stats["p99_ms"] > RTT_P99_MS:
         row.fail(row.detail + f" (p99 above {RTT_P99_MS:g} ms: a slow link or a busy host)")
