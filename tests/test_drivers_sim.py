@@ -83,6 +83,8 @@ def test_the_payload_goes_to_the_firmware():
         robot.set_payload(0.2)
         assert robot.settings["payload_kg"] == 0.2
         assert robot.commands[-1].name == "set_payload"
+        robot.configure(watchdog_ms=300)  # other options leave the payload as it is
+        assert robot.settings["payload_kg"] == 0.2 and robot.settings["watchdog_ms"] == 300
 
 
 def test_moves_to_a_setpoint_and_settles_in_simulated_time():

@@ -211,7 +211,8 @@ class Robot(ABC):
         self._ensure_open()
         self._log("configure", **{k: v for k, v in given.items() if v is not None})
         self._send_config(fields)
-        self.settings = {k: int(v) for k, v in settings.items()}
+        # Whole-number options stay ints; the payload (kg) is a real number.
+        self.settings = {k: v if k == "payload_kg" else int(v) for k, v in settings.items()}
 
     def set_payload(self, mass_kg: float) -> None:
         """Tell the firmware the mass held at the tool (kg, 0..1.5), so its gravity feed-forward
