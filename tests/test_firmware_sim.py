@@ -298,6 +298,28 @@ def test_a_reversed_encoder_counts_the_other_way() -> None:
     assert positions(fw)[2] < -5  # ... and its encoder, mounted the other way, counts down
 
 
+@pytest.mark.parametrize("wiring", [{"reversed_encoder": [2]}, {"reversed_motor": [1]}])
+def test_a_reversed_joint_is_stopped_even_while_the_host_streams_setpoints(wiring) -> None:
+    """The runaway latch is not released by re-sent setpoints (a host streams them every 10 ms):
+    the joint stays stopped near where it tripped, far from its hard stop."""
+    fw = Firmware(**wiring)
+    home(fw)
+    joint = 2 if "reversed_encoder" in wiring else 1
+    target = [0.0, 0.0, 0.0]
+    target[joint] = 0.4
+    start = fw.true_state()["q_rad"][joint]
+    for _ in range(300):  # 3 s of a host re-sending the same setpoint
+        fw.exchange(setpoint_rad(target))
+        fw.step(10)
+    assert flags(fw) & FLAGS[f"runaway_stop[{joint}]"]
+    assert abs(fw.true_state()["q_rad"][joint] - start) < math.radians(30)
+    settled = fw.true_state()["q_rad"][joint]
+    for _ in range(100):
+        fw.exchange(setpoint_rad(target))
+        fw.step(10)
+    assert abs(fw.true_state()["q_rad"][joint] - settled) < math.radians(1), "it crept on"
+
+
 def test_injected_encoder_faults_set_the_flag_and_move_nothing() -> None:
     fw = Firmware()
     home(fw)

@@ -102,7 +102,7 @@ pub struct State {
     /// Measured beyond a joint limit this tick.
     pub limit_stop: [bool; JOINTS],
     pub runaway: [RunawayGuard; JOINTS],
-    /// Latched runaway: drive at stop until a new setpoint.
+    /// Latched runaway: drive at stop until the drives are disabled and enabled again.
     pub runaway_stop: [bool; JOINTS],
     pub pid: [Pid; JOINTS],
     pub load_cells: LoadCellAverager,
@@ -458,8 +458,8 @@ impl<H: Hardware> Firmware<H> {
             if s.last_reading[j].is_ok() {
                 s.encoder_fault[j] = false;
             }
-            s.runaway_stop[j] = false;
-            s.runaway[j].reset();
+            // A runaway latch outlives setpoints (a host re-sends them every few ms, which
+            // would release it and let a reversed joint run on); only a fresh enable clears it.
         }
         s.setpoint_ms = now;
         s.feedforward_expired = false;
@@ -467,6 +467,10 @@ impl<H: Hardware> Firmware<H> {
         if enable && !s.enabled {
             for pid in s.pid.iter_mut() {
                 pid.reset();
+            }
+            s.runaway_stop = [false; JOINTS];
+            for guard in s.runaway.iter_mut() {
+                guard.reset();
             }
         }
         s.enabled = enable;

@@ -513,6 +513,19 @@ fn a_joint_running_away_from_its_setpoint_is_stopped() {
     assert!(flags_of(&mut fw) & flags::RUNAWAY_STOP[1] != 0);
     run(&mut fw, 50);
     assert_eq!(pulses(&fw)[1], 1500.0, "stays stopped");
+    // A host streaming setpoints does not release it: re-sent setpoints keep the joint stopped.
+    for _ in 0..20 {
+        fw.handle(&enabled_setpoint([0.0, 40.0, 0.0], [0.0; 3]));
+        run(&mut fw, 10);
+        assert_eq!(
+            pulses(&fw)[1],
+            1500.0,
+            "a re-sent setpoint released the runaway latch"
+        );
+    }
+    assert!(flags_of(&mut fw) & flags::RUNAWAY_STOP[1] != 0);
+    // Only disabling and enabling again clears it.
+    fw.handle(&report(setpoint::ID, &[(setpoint::request::ENABLE, 0.0)]));
     fw.handle(&enabled_setpoint([0.0; 3], [0.0; 3]));
     assert_eq!(flags_of(&mut fw) & flags::RUNAWAY_STOP[1], 0);
 }
