@@ -63,11 +63,24 @@ def _trust(args: argparse.Namespace):
     return Trust.from_settings(getattr(args, "plugin_folders", True), getattr(args, "trust", []))
 
 
+def device_kind(text: str) -> str:
+    """An argparse type for --device: sim, mock, hid or hid:SERIAL (arborist.drivers.connect)."""
+    from arborist.drivers import split_kind
+
+    try:
+        split_kind(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the mission subcommands."""
     run = subparsers.add_parser("run", help="validate and run a mission")
     run.add_argument("mission", type=Path, help="mission file (YAML)")
-    run.add_argument("--device", choices=("sim", "mock", "hid"), help="override the mission's")
+    run.add_argument(
+        "--device", type=device_kind, help="sim | mock | hid | hid:SERIAL, overrides the mission's"
+    )
     run.add_argument("--world", type=Path, help="world file, overrides the mission's world:")
     run.add_argument("--seed", type=_seed, default=0, help="simulator / mock seed (default 0)")
     pace = run.add_mutually_exclusive_group()
@@ -82,6 +95,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=Path,
         help="run report path (default runs/<mission>-<device>-<seed>.json); recordings are "
         "written beside it",
+    )
+    run.add_argument(
+        "--allow-uncalibrated",
+        action="store_true",
+        help="run on a real arm that is not calibrated (for a mission that homes it itself)",
     )
     run.add_argument(
         "--no-view",
@@ -195,6 +213,7 @@ def _run(args: argparse.Namespace) -> int:
             record=True,
             registry=registry,
             trust=_trust(args),
+            allow_uncalibrated=args.allow_uncalibrated,
         )
     if result.report_path is None:  # refused before anything ran (the path is held)
         print(f"arborist: {result.write_error or result.reason}", file=sys.stderr)
