@@ -45,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `arborist` command; returns the process exit status."""
-    from arborist.mission import signals
+    from arborist import signals
 
     with signals.handled():
         try:
@@ -58,22 +58,23 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _exit_status(error: BaseException) -> int:
     """The exit status (and one line on stderr) for what escaped a command's handler."""
-    from arborist.mission import signals
+    from arborist import signals
 
+    debug = os.environ.get(DEBUG_ENV, "").strip() not in ("", "0")
+    if debug:
+        import traceback
+
+        traceback.print_exception(error)
     if isinstance(error, SystemExit):  # argparse: --help (0) or a usage error (2)
         code = error.code
         return code if isinstance(code, int) and code in (EXIT_OK, EXIT_USAGE) else EXIT_USAGE
-    if isinstance(error, KeyboardInterrupt | signals.Terminated):
+    if isinstance(error, KeyboardInterrupt | signals.Terminated) or signals.received():
         signum = signals.signal_of(error)
         print(f"arborist: {signals.describe(signum)}", file=sys.stderr)
         return signals.exit_code(signum)
     if isinstance(error, BrokenPipeError):
         return EXIT_OK
-    if os.environ.get(DEBUG_ENV, "").strip() not in ("", "0"):
-        import traceback
-
-        traceback.print_exception(error)
-    else:
+    if not debug:
         kind = type(error).__name__
         text = " ".join(str(error).split())[:300]
         print(

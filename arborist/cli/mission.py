@@ -154,12 +154,38 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from arborist.mission import default_registry, run_mission
-    from arborist.mission.terminal import TerminalView
-    from arborist.view import run_files
+    from arborist import signals
 
-    registry = default_registry()
-    _warn_problems(registry)
+    # Imports and installed plugins load with signals held: an import cut short by an exception
+    # breaks its C extension for good, and the report still has to be written afterwards.
+    with signals.deferred():
+        import arborist.view  # noqa: F401  (names the recordings)
+        from arborist.mission import default_registry
+        from arborist.mission.run import report_interrupted
+        from arborist.mission.terminal import TerminalView
+
+        registry = default_registry()
+    try:
+        signals.check()
+        _warn_problems(registry)
+        result = _run_mission(args, registry, TerminalView())
+    except BaseException as error:  # a signal before the run began: its report all the same
+        if not signals.is_signal(error):
+            raise
+        with signals.deferred():
+            result = report_interrupted(
+                args.mission,
+                signals.signal_of(error),
+                device=args.device,
+                seed=args.seed,
+                report_path=args.report,
+            )
+    return _summarise(result)
+
+
+def _run_mission(args: argparse.Namespace, registry, terminal):
+    from arborist.mission import run_mission
+
     if args.view_host:
         from arborist.view.backend import VIEW_HOST_ENV
 
@@ -170,8 +196,7 @@ def _run(args: argparse.Namespace) -> int:
                 "reach that address can watch the cell",
                 file=sys.stderr,
             )
-    terminal = TerminalView()
-    result = run_mission(
+    return run_mission(
         args.mission,
         device=args.device,
         world=args.world,
@@ -184,6 +209,12 @@ def _run(args: argparse.Namespace) -> int:
         registry=registry,
         trust=_trust(args),
     )
+
+
+def _summarise(result) -> int:
+    """Print how the run ended, where its files are, and return its exit status."""
+    from arborist.view import run_files
+
     if result.report_path is None:  # refused before anything ran (the path is held)
         print(f"arborist: {result.write_error or result.reason}", file=sys.stderr)
         return result.exit_code

@@ -26,8 +26,8 @@ from arborist.behaviours.node import DecoratorNode, Node
 from arborist.mission.builtins import builtin_types
 from arborist.mission.errors import suggest
 from arborist.mission.sections import Section
-from arborist.mission.signals import is_signal
 from arborist.mission.types import NodeType
+from arborist.signals import is_signal
 
 ENTRY_POINT_GROUP = "arborist.plugins"
 TYPE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")

@@ -23,7 +23,7 @@ from typing import Any
 import py_trees
 from py_trees.common import Access, Status
 
-from arborist.mission import signals
+from arborist import signals
 from arborist.mission.build import build_tree
 from arborist.mission.context import Context
 from arborist.mission.errors import Issue
@@ -564,6 +564,7 @@ def run_mission(
     lock: ReportLock | None = None
     try:
         loaded, issues = validate_mission(path, registry, world=world, trust=trust)
+        signals.check()  # a signal during validation may have been swallowed by plugin code
         report.mission, report.device = loaded.name, device or loaded.device
         if report_path is None:
             report_path = default_report_path(path, seed, report.device)
@@ -572,6 +573,7 @@ def run_mission(
         lock.acquire()
         # (recordings the caller writes through its own observers are the caller's to clear)
         report.errors.extend(clear_run_files(report_path, recordings=record or view))
+        signals.check()
         if issues:
             report.outcome = "invalid"
             report.reason = f"{len(issues)} validation error(s); nothing was run"
@@ -593,6 +595,8 @@ def run_mission(
         )
         try:
             run.start()
+            signals.check()
+            run.context.tick_hooks.append(signals.check)  # a swallowed signal stops it too
             outcome, reason = run.loop()
         except BaseException as error:  # SystemExit from a node too: arm held, report written
             return run.fail(error)
@@ -606,28 +610,76 @@ def run_mission(
             raise
         if run is not None:  # interrupted in between: still finish the run
             return run.interrupt(signals.signal_of(error))
-        with signals.deferred():
-            signum = signals.signal_of(error)
-            report.outcome, report.reason = (
-                "interrupted",
-                f"{signals.describe(signum)} before the run started",
-            )
-            if report_path is None:
-                report_path = default_report_path(path, seed, report.device)
-            result = RunResult(
-                "interrupted", report.reason, report, Path(report_path), signum=signum
-            )
-            if lock is None:
-                lock = ReportLock(report_path)
-            if not lock.held:
-                try:
-                    lock.acquire()
-                except RunFileError:
-                    return result  # the path is another live run's: leave it alone
-            return _written(result)
+        return _report_interrupted(
+            path, report, report_path, lock, signals.signal_of(error), seed=seed
+        )
     finally:
         if lock is not None:
             lock.release()
+
+
+def report_interrupted(
+    mission: str | Path,
+    signum: int,
+    *,
+    device: str | None = None,
+    seed: int = 0,
+    report_path: str | Path | None = None,
+) -> RunResult:
+    """The report of a run a signal ended before run_mission began (e.g. while the plugins
+    loaded): outcome 'interrupted', written at the run's report path unless another live run
+    holds it."""
+    path = Path(mission)
+    device = device or _written_device(path)
+    report = RunReport(path.stem, device, seed, clock=lambda: 0.0)
+    return _report_interrupted(path, report, report_path, None, signum, seed=seed)
+
+
+def _written_device(path: Path) -> str:
+    """The mission's `device:` if its file says one plainly, else 'sim' (for the report's name)."""
+    from arborist.mission.load import DEVICES
+    from arborist.yamlsource import YamlSyntaxError, load_yaml
+
+    try:
+        data, _ = load_yaml(path)
+    except (OSError, YamlSyntaxError):
+        return "sim"
+    device = data.get("device") if isinstance(data, dict) else None
+    return device if device in DEVICES else "sim"
+
+
+def _report_interrupted(
+    path: Path,
+    report: RunReport,
+    report_path: str | Path | None,
+    lock: ReportLock | None,
+    signum: int,
+    *,
+    seed: int,
+) -> RunResult:
+    with signals.deferred():
+        report.outcome, report.reason = (
+            "interrupted",
+            f"{signals.describe(signum)} before the run started",
+        )
+        if report_path is None:
+            report_path = default_report_path(path, seed, report.device)
+        result = RunResult("interrupted", report.reason, report, Path(report_path), signum=signum)
+        own = lock or ReportLock(report_path)
+        acquired = False
+        if not own.held:
+            try:
+                own.acquire()
+            except RunFileError:
+                return result  # the path is another live run's: leave it alone
+            acquired = True
+        try:
+            if acquired:  # nothing of an earlier run may stay beside this report
+                clear_run_files(report_path)
+            return _written(result)
+        finally:
+            if acquired and lock is None:
+                own.release()
 
 
 def _written(result: RunResult) -> RunResult:

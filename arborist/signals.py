@@ -6,8 +6,12 @@ SIGHUP. The run catches it, stops the arm and writes its report; later signals a
 recorded, so a second Ctrl-C cannot cut the shut-down short. Inside `deferred()` (the shut-down
 itself) even the first one is only recorded, and `received()` tells the caller afterwards.
 
-`is_signal(error)` tells a real signal from a plugin's own `KeyboardInterrupt`, which is that
-plugin's error like any other.
+An exception raised from a signal handler can land anywhere, and library code may swallow it
+or turn it into another (numpy turns it into an ImportError when it lands in numpy's import).
+So the record is what counts: `check()` raises again at the run's safe points (after loading,
+after validation, after start-up, before every tick) whenever a signal was received, and
+`is_signal(error)` is true for any error once a signal came. Before one came, it tells a
+plugin's own `KeyboardInterrupt` (that plugin's error like any other) from Ctrl-C.
 
 Exit codes: 128 + the signal number: 130 for SIGINT, 143 for SIGTERM, 129 for SIGHUP.
 """
@@ -52,7 +56,7 @@ def _handler(signum: int, frame: FrameType | None) -> None:
     if _deferring or _raised:
         return
     _raised = True
-    raise Interrupted(signum) if signum == signal.SIGINT else Terminated(signum)
+    raise exception_for(signum)
 
 
 def install() -> None:
@@ -94,18 +98,30 @@ def received() -> int | None:
 
 
 def is_signal(error: BaseException) -> bool:
-    """Whether `error` stands for a signal to this process (not a plugin's own exception).
-
-    Without install() (a library caller), any KeyboardInterrupt is taken for Ctrl-C.
-    """
-    if isinstance(error, Interrupted | Terminated):
+    """Whether `error` stands for a signal to this process (not a plugin's own exception): a
+    handled signal's exception, or any error once a signal was received (it may have been
+    swallowed or converted on its way). Without install() (a library caller), a
+    KeyboardInterrupt is taken for Ctrl-C."""
+    if isinstance(error, Interrupted | Terminated) or _received is not None:
         return True
     return isinstance(error, KeyboardInterrupt) and not _installed
 
 
 def signal_of(error: BaseException) -> int:
-    """The signal number an interrupt stands for (SIGINT for a plain KeyboardInterrupt)."""
-    return getattr(error, "signum", signal.SIGINT)
+    """The signal number an interrupt stands for: the one received, else the error's own
+    (SIGINT for a plain KeyboardInterrupt)."""
+    return _received if _received is not None else getattr(error, "signum", signal.SIGINT)
+
+
+def exception_for(signum: int) -> BaseException:
+    """The exception that stands for a signal: Interrupted or Terminated."""
+    return Interrupted(signum) if signum == signal.SIGINT else Terminated(signum)
+
+
+def check() -> None:
+    """Raise the received signal's exception, if one was received (a safe point of the run)."""
+    if _received is not None and not _deferring:
+        raise exception_for(_received)
 
 
 def describe(signum: int) -> str:

@@ -1,0 +1,115 @@
+"""SIGINT and SIGTERM at any moment of a sim run leave a valid report and whole recordings."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from test_mission_support import ROOT
+
+from arborist import signals
+
+SORT = str(ROOT / "missions/sort.yaml")
+#: the interpreter's own start-up and argument parsing (before `arborist` knows the report), s
+STARTUP_S = 0.25
+CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+def start_run(report: Path, *extra: str) -> subprocess.Popen:
+    env = {**os.environ, "ARBORIST_NO_VIEW": "1"}
+    return subprocess.Popen(
+        [sys.executable, "-m", "arborist", "run", SORT, "--report", str(report), *extra],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def assert_whole_lines(path: Path) -> int:
+    """Every line of a recording ends with a newline and (JSON lines) parses; returns the count."""
+    if not path.exists():
+        return 0
+    text = path.read_text(encoding="utf-8")
+    assert text == "" or text.endswith("\n"), f"{path.name} ends in a partial line"
+    lines = text.splitlines()
+    if path.suffix == ".jsonl":
+        for line in lines:
+            json.loads(line)
+    elif lines:
+        width = lines[0].count(",")
+        assert all(line.count(",") == width for line in lines), f"{path.name}: a torn row"
+    return len(lines)
+
+
+def moments(count: int, seed: int) -> list[tuple[float, int]]:
+    """(delay s, signal): half in the first 0.5 s (start-up, validation, connecting), half
+    while the tree runs; SIGINT and SIGTERM alternately."""
+    rng = random.Random(seed)
+    early = [rng.uniform(STARTUP_S, 0.5) for _ in range(count // 2)]
+    later = [rng.uniform(0.5, 3.0) for _ in range(count - count // 2)]
+    kinds = [signal.SIGINT, signal.SIGTERM]
+    return [(delay, kinds[i % 2]) for i, delay in enumerate(early + later)]
+
+
+@pytest.mark.parametrize(("delay_s", "signum"), moments(6, seed=13))
+def test_a_signal_at_any_moment_leaves_a_report_and_whole_recordings(tmp_path, delay_s, signum):
+    report = tmp_path / "r.json"
+    run = start_run(report)
+    time.sleep(delay_s)
+    if run.poll() is not None:
+        pytest.fail(f"the run ended before {delay_s:.2f} s; pick a longer mission")
+    run.send_signal(signum)
+    _, err = run.communicate(timeout=60)
+    assert "Traceback" not in err
+    assert run.returncode == CODES[signum], err
+    data = json.loads(report.read_text(encoding="utf-8"))
+    assert data["outcome"] == "interrupted"
+    assert signal.Signals(signum).name in data["reason"]
+    ticks = assert_whole_lines(report.with_name("r.tree.jsonl"))
+    assert_whole_lines(report.with_name("r.telemetry.csv"))
+    if data["ticks"]:
+        assert ticks >= 1  # the tree log holds what was recorded so far
+
+
+def test_sighup_is_a_clean_end_too(tmp_path):
+    report = tmp_path / "r.json"
+    run = start_run(report)
+    time.sleep(1.0)
+    run.send_signal(signal.SIGHUP)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 129, err
+    assert json.loads(report.read_text())["outcome"] == "interrupted"
+
+
+def test_a_second_signal_does_not_cut_the_shut_down_short(tmp_path):
+    report = tmp_path / "r.json"
+    run = start_run(report)
+    time.sleep(1.5)
+    run.send_signal(signal.SIGINT)
+    run.send_signal(signal.SIGTERM)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130, err
+    assert json.loads(report.read_text())["outcome"] == "interrupted"
+
+
+def test_handlers_are_restored_after_an_in_process_command():
+    before = signal.getsignal(signal.SIGTERM)
+    with signals.handled():
+        assert signals.installed() and signal.getsignal(signal.SIGTERM) is not before
+    assert signal.getsignal(signal.SIGTERM) is before and not signals.installed()
+
+
+def test_a_plugins_own_keyboard_interrupt_is_not_a_signal():
+    with signals.handled():
+        assert not signals.is_signal(KeyboardInterrupt())
+        assert signals.is_signal(signals.Interrupted())
+        assert signals.is_signal(signals.Terminated(signal.SIGTERM))
+    assert signals.is_signal(KeyboardInterrupt())  # a library caller's Ctrl-C
