@@ -1,9 +1,16 @@
-"""Fuzzing the loader: random or truncated YAML yields validation errors, never a traceback."""
+"""Fuzzing the loader and the commands: broken missions give errors and documented exit codes."""
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import resource
+import shutil
+import subprocess
+import sys
 
+import pytest
 from arborist.behaviours.params import Param
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -122,3 +129,144 @@ def test_random_bytes_give_errors_only(tmp_path, blob):
     path.write_bytes(blob)
     _, issues = validate_mission(path, REGISTRY)
     assert issues, "random bytes are never a valid mission"
+
+
+# ---------------------------------------------------------------------------------------------
+# The commands themselves on mutated missions: `validate` and `run --device mock` in
+# subprocesses (a timeout and a memory limit each), from the shipped missions and the hostile
+# classes of test_hostile_input. Seeded by hypothesis; derandomized under the CI profile.
+
+
+#: every exit status the commands document (README, docs/mission-reference.md)
+EXIT_CODES = {0, 1, 2, 3, 4, 129, 130, 143}
+#: a command that takes longer than this hangs (s)
+HANG_S = 30
+#: the address space each command may use (bytes), and the resident peak allowed (KiB)
+ADDRESS_SPACE_BYTES = 6 * 1024**3
+PEAK_RSS_KIB = 1024 * 1024
+SHIPPED = sorted(
+    str(p.relative_to(ROOT / "missions"))
+    for p in (ROOT / "missions").rglob("*.yaml")
+    if "tree:" in p.read_text(encoding="utf-8")
+)
+HUGE = "9" * 400
+HOSTILE_VALUES = [
+    HUGE,
+    f"-{HUGE}",
+    "-1",
+    "0",
+    "1.0e+309",
+    ".nan",
+    '"~nosuchuser_arborist/x.yaml"',
+    '"a\\0b"',
+    '"' + "x" * 300 + '"',
+    "/dev/zero",
+    "*nowhere",
+    '"\\x07"',
+    "[" * 80 + "]" * 80,
+    "{source: -1, calibration: cameras/sim_calibration.yaml}",
+    "&a [*a]",
+]
+HOSTILE_BLOCKS = [
+    "blackboard:\n  a: &a [x, x, x, x, x, x, x, x, x, x]\n"
+    + "".join(
+        f"  {chr(98 + i)}: &{chr(98 + i)} [" + ", ".join([f"*{chr(97 + i)}"] * 10) + "]\n"
+        for i in range(8)
+    ),
+    "subtrees:\n"
+    + "".join(
+        f"  f{i}: {{sequence: [{{subtree: f{i + 1}}}, {{subtree: f{i + 1}}}]}}\n" for i in range(22)
+    )
+    + "  f22: succeed\n",
+    "subtrees:\n"
+    + "".join(f"  c{i}: {{subtree: c{i + 1}}}\n" for i in range(200))
+    + "  c200: succeed\n",
+    "rate_hz: 0.001\ntimeout_s: 1\n",
+    "plugins: exiting\n",
+    "include: /etc/passwd\n",
+    "camera: {source: sim, calibration: /dev/zero}\n",
+    "robot: /dev/zero\n",
+]
+EXITING_PLUGIN = "import sys\nsys.exit(7)\n"
+
+
+@pytest.fixture(scope="module")
+def mission_tree(tmp_path_factory):
+    """A copy of missions/ (relative paths keep working), with a plugin that exits."""
+    root = tmp_path_factory.mktemp("fuzz") / "missions"
+    shutil.copytree(ROOT / "missions", root)
+    for folder in [root, *[p for p in root.rglob("*") if p.is_dir()]]:
+        (folder / "exiting").mkdir(exist_ok=True)
+        (folder / "exiting" / "bye.py").write_text(EXITING_PLUGIN)
+    return root
+
+
+def _limit_memory() -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (ADDRESS_SPACE_BYTES, ADDRESS_SPACE_BYTES))
+
+
+def command(*args: str, cwd) -> subprocess.CompletedProcess:
+    env = {**os.environ, "ARBORIST_NO_VIEW": "1"}
+    try:
+        result = subprocess.run(
+            [sys.executable, "-m", "arborist", *args],
+            capture_output=True,
+            text=True,
+            errors="replace",
+            timeout=HANG_S,
+            cwd=cwd,
+            env=env,
+            preexec_fn=_limit_memory,
+        )
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"arborist {' '.join(args)} hung for more than {HANG_S} s")
+    output = result.stdout + result.stderr
+    assert "Traceback" not in output, output[-3000:]
+    assert "MemoryError" not in output, output[-3000:]
+    assert result.returncode in EXIT_CODES, (result.returncode, output[-3000:])
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    assert peak < PEAK_RSS_KIB, f"a command used {peak} KiB"
+    return result
+
+
+@st.composite
+def mutated_missions(draw):
+    """(shipped mission path, mutated text)."""
+    name = draw(st.sampled_from(SHIPPED))
+    lines = (ROOT / "missions" / name).read_text(encoding="utf-8").splitlines()
+    for _ in range(draw(st.integers(1, 3))):
+        op = draw(st.sampled_from(["value", "delete", "duplicate", "block", "truncate"]))
+        index = draw(st.integers(0, len(lines) - 1))
+        line = lines[index]
+        if op == "value" and ":" in line:
+            key = line.split(":", 1)[0]
+            lines[index] = f"{key}: {draw(st.sampled_from(HOSTILE_VALUES))}"
+        elif op == "delete" and len(lines) > 1:
+            del lines[index]
+        elif op == "duplicate":
+            lines.insert(index, line)
+        elif op == "block":
+            block = draw(st.sampled_from(HOSTILE_BLOCKS))
+            lines = [*block.splitlines(), *lines]
+        elif op == "truncate":
+            lines = lines[: max(1, index)]
+    return name, "\n".join(lines) + "\n"
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=list(HealthCheck))
+@given(case=mutated_missions())
+def test_the_commands_end_cleanly_on_mutated_missions(mission_tree, case):
+    name, text = case
+    path = mission_tree / name
+    path = path.with_name(f"fuzzed-{path.name}")
+    path.write_text(text, encoding="utf-8")
+    report = path.with_suffix(".report.json")
+    report.unlink(missing_ok=True)
+    checked = command("validate", str(path), cwd=mission_tree)
+    ran = command("run", str(path), "--device", "mock", "--report", str(report), cwd=mission_tree)
+    assert ran.returncode != 0 or checked.returncode == 0
+    if checked.returncode == 2:
+        assert ran.returncode == 2  # what validate refuses never runs
+    if ran.returncode != 4:
+        data = json.loads(report.read_text(encoding="utf-8"))
+        assert data["outcome"] in ("success", "failure", "timeout", "error", "invalid")
