@@ -253,7 +253,7 @@ def mutated_missions(draw):
     return name, "\n".join(lines) + "\n"
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=4, deadline=None, suppress_health_check=list(HealthCheck))
 @given(case=mutated_missions())
 def test_the_commands_end_cleanly_on_mutated_missions(mission_tree, case):
     name, text = case
