@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -33,13 +34,27 @@ def arborist(*args: str, cwd: Path | None = None, timeout: float = 120):
     )
 
 
-def test_a_report_path_that_is_a_folder_is_exit_4_after_the_run(tmp_path, capsys):
+def test_a_report_path_that_is_a_folder_or_a_device_is_refused_before_the_run(tmp_path, capsys):
     report = tmp_path / "r.json"
     report.mkdir()
     assert main(["run", FALLBACK, "--report", str(report)]) == EXIT_WRITE_ERROR
     err = capsys.readouterr().err
-    assert f"the report was not written: cannot write {report}: it is a folder" in err
-    assert "Traceback" not in err
+    assert f"arborist: cannot write {report}: it is a folder" in err
+    assert "Traceback" not in err and "success" not in err  # nothing ran
+    assert main(["run", FALLBACK, "--report", "/dev/null"]) == EXIT_WRITE_ERROR
+    assert "cannot write /dev/null: it is not a regular file" in capsys.readouterr().err
+    assert Path("/dev/null").is_char_device()
+
+
+def test_a_report_that_becomes_a_folder_during_the_run_is_exit_4_after_it(tmp_path):
+    report = tmp_path / "r.json"
+
+    def plant_folder(snapshot):
+        report.mkdir(exist_ok=True)
+
+    result = run_mission(FALLBACK, device="mock", report_path=report, observers=[plant_folder])
+    assert result.outcome == "success" and result.exit_code == EXIT_WRITE_ERROR
+    assert result.write_error == f"cannot write {report}: it is a folder"
 
 
 def test_a_report_folder_that_cannot_be_made_is_exit_4(tmp_path, capsys):
@@ -124,11 +139,7 @@ def test_a_second_run_on_a_held_report_path_is_refused(tmp_path, capsys):
 
 
 def test_two_live_runs_on_one_path(tmp_path):
-    slow = write(
-        tmp_path,
-        "slow.yaml",
-        "device: mock\nrate_hz: 20\ntree: {wait: {seconds: 3}}\n",
-    )
+    slow = write(tmp_path, "slow.yaml", "device: mock\nrate_hz: 20\ntree: {wait: {seconds: 60}}\n")
     report = tmp_path / "r.json"
     env = {**os.environ, "ARBORIST_NO_VIEW": "1"}
     first = subprocess.Popen(
@@ -138,17 +149,19 @@ def test_two_live_runs_on_one_path(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    lock = report.with_name("r.json.lock")
+    tree = report.with_name("r.tree.jsonl")
     deadline = time.monotonic() + 30
-    while not lock.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
+    while not (tree.exists() and tree.stat().st_size) and time.monotonic() < deadline:
+        time.sleep(0.05)  # the first run is ticking
     second = arborist("run", str(slow), "--report", str(report))
-    _, err = first.communicate(timeout=60)
-    assert first.returncode == 0, err
     assert second.returncode == EXIT_WRITE_ERROR and "in use by another live run" in second.stderr
-    assert json.loads(report.read_text())["outcome"] == "success"
-    assert report.with_name("r.tree.jsonl").stat().st_size > 0
-    assert not lock.exists()
+    first.send_signal(signal.SIGTERM)
+    _, err = first.communicate(timeout=60)
+    assert first.returncode == 143, err
+    data = json.loads(report.read_text())
+    assert data["outcome"] == "interrupted" and data["ticks"] > 0
+    assert len(tree.read_text().splitlines()) >= data["ticks"]  # the first run's own recording
+    assert not report.with_name("r.json.lock").exists()
 
 
 def test_a_stale_lock_of_a_dead_run_is_taken_over(tmp_path):

@@ -30,7 +30,7 @@ from arborist.mission.errors import Issue
 from arborist.mission.load import Mission, Trust
 from arborist.mission.registry import Registry
 from arborist.mission.report import RunReport
-from arborist.mission.runfiles import ReportLock, RunFileError, clear_run_files
+from arborist.mission.runfiles import ReportLock, RunFileError, check_target, clear_run_files
 from arborist.mission.validate import validate_mission
 
 EXIT_CODES = {
@@ -569,6 +569,7 @@ def run_mission(
         if report_path is None:
             report_path = default_report_path(path, seed, report.device)
         report_path = Path(report_path)
+        check_target(report_path)  # a folder or device there: refused before anything moves
         lock = ReportLock(report_path)
         lock.acquire()
         # (recordings the caller writes through its own observers are the caller's to clear)

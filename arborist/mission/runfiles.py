@@ -18,6 +18,7 @@ import contextlib
 import errno
 import fcntl
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -41,14 +42,30 @@ def _why(error: OSError) -> str:
     return error.strerror or str(error)
 
 
+def check_target(path: str | Path) -> None:
+    """Raise RunFileError unless `path` is absent, a regular file or a symlink: a run's files
+    never replace a folder, a device (/dev/null) or a FIFO."""
+    path = Path(path)
+    try:
+        mode = path.lstat().st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        return  # absent (a folder on the way that is a file: making the folder says so)
+    except OSError as error:
+        raise RunFileError(error.errno, f"cannot write {path}: {_why(error)}") from None
+    if stat.S_ISDIR(mode):
+        raise RunFileError(errno.EISDIR, f"cannot write {path}: it is a folder")
+    if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        raise RunFileError(errno.EINVAL, f"cannot write {path}: it is not a regular file")
+
+
 def write_atomic(path: str | Path, text: str) -> Path:
     """Replace `path` by `text` (UTF-8) atomically, creating its folder; returns the path.
 
-    Raises RunFileError (the target is a folder, its folder cannot be made, the disk is full...).
+    Raises RunFileError (the target is a folder or a device, its folder cannot be made, the disk
+    is full...).
     """
     path = Path(path)
-    if path.is_dir():
-        raise RunFileError(errno.EISDIR, f"cannot write {path}: it is a folder")
+    check_target(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -90,8 +107,11 @@ def clear_run_files(report_path: str | Path, recordings: bool = True) -> list[st
     paths = run_file_paths(report_path) if recordings else [Path(report_path)]
     for path in paths:
         try:
+            check_target(path)
             if path.is_symlink() or path.exists():
                 path.unlink()
+        except RunFileError as error:
+            problems.append(str(error))
         except OSError as error:
             problems.append(f"cannot remove the previous run's {path}: {_why(error)}")
     return problems
