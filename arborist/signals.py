@@ -73,7 +73,7 @@ def install() -> None:
 def handled() -> Iterator[None]:
     """install() for the block, then the previous handlers back (a command run in-process, as
     tests do, leaves the process as it found it)."""
-    global _installed
+    global _installed, _received, _raised
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -84,7 +84,7 @@ def handled() -> Iterator[None]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        _installed = False
+        _installed, _received, _raised = False, None, False
 
 
 def installed() -> bool:
