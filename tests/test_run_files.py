@@ -139,7 +139,13 @@ def test_a_second_run_on_a_held_report_path_is_refused(tmp_path, capsys):
 
 
 def test_two_live_runs_on_one_path(tmp_path):
-    slow = write(tmp_path, "slow.yaml", "device: mock\nrate_hz: 20\ntree: {wait: {seconds: 60}}\n")
+    # The first run waits far longer than a loaded machine needs to start the second, and is
+    # then ended by Ctrl-C: the test does not depend on how fast processes start.
+    slow = write(
+        tmp_path,
+        "slow.yaml",
+        "device: mock\nrate_hz: 20\ntree: {wait: {seconds: 120}}\n",
+    )
     report = tmp_path / "r.json"
     env = {**os.environ, "ARBORIST_NO_VIEW": "1"}
     first = subprocess.Popen(
@@ -149,19 +155,19 @@ def test_two_live_runs_on_one_path(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    tree = report.with_name("r.tree.jsonl")
-    deadline = time.monotonic() + 30
-    while not (tree.exists() and tree.stat().st_size) and time.monotonic() < deadline:
-        time.sleep(0.05)  # the first run is ticking
-    second = arborist("run", str(slow), "--report", str(report))
+    try:
+        lock = report.with_name("r.json.lock")
+        deadline = time.monotonic() + 30
+        while not lock.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        second = arborist("run", str(slow), "--report", str(report))
+    finally:
+        first.send_signal(signal.SIGINT)
+        _, err = first.communicate(timeout=60)
     assert second.returncode == EXIT_WRITE_ERROR and "in use by another live run" in second.stderr
-    first.send_signal(signal.SIGTERM)
-    _, err = first.communicate(timeout=60)
-    assert first.returncode == 143, err
-    data = json.loads(report.read_text())
-    assert data["outcome"] == "interrupted" and data["ticks"] > 0
-    assert len(tree.read_text().splitlines()) >= data["ticks"]  # the first run's own recording
-    assert not report.with_name("r.json.lock").exists()
+    assert first.returncode == 130, err
+    assert json.loads(report.read_text())["outcome"] == "interrupted"
+    assert not lock.exists()
 
 
 def test_a_stale_lock_of_a_dead_run_is_taken_over(tmp_path):

@@ -106,9 +106,7 @@ def test_in_place_refuses_the_shipped_description(tmp_path, capsys, monkeypatch)
 
 
 def test_bad_gains_are_a_usage_error(capsys):
-    with pytest.raises(SystemExit) as stop:
-        main(["tune", "--gains", "1,2"])
-    assert stop.value.code == 2
+    assert main(["tune", "--gains", "1,2"]) == 2  # the CLI turns argparse's exit into status 2
     assert "expected KP,KI,KD" in capsys.readouterr().err
 
 

@@ -69,11 +69,9 @@ def _exit_status(error: BaseException) -> int:
         signum = signals.signal_of(error)
         print(f"arborist: {signals.describe(signum)}", file=sys.stderr)
         return signals.exit_code(signum)
-    if isinstance(error, SystemExit) and error.code in (EXIT_OK, EXIT_USAGE):
-        raise error  # argparse: --help (0) or a usage error (2), as argparse callers expect
-    if isinstance(error, SystemExit):  # e.g. sys.exit(7) in plugin code: not a documented code
-        print(f"arborist: error: SystemExit({error.code!r}) escaped a command", file=sys.stderr)
-        return EXIT_ERROR
+    if isinstance(error, SystemExit):  # argparse: --help (0) or a usage error (2)
+        code = error.code
+        return code if isinstance(code, int) and code in (EXIT_OK, EXIT_USAGE) else EXIT_USAGE
     if isinstance(error, BrokenPipeError):
         return EXIT_OK
     if not debug:
