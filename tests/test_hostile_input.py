@@ -232,3 +232,67 @@ def test_bad_cli_values_are_usage_errors(tmp_path):
     assert cli("run", "missions/sort.yaml", "--seed", "-1", cwd=ROOT).returncode == 2
     assert cli("run", "missions/sort.yaml", "--seed", HUGE, cwd=ROOT).returncode == 2
     assert cli("validate", "/dev/null/x").returncode == 2
+
+
+def sort_variant(tmp_path, old: str, new: str) -> Path:
+    """missions/sort.yaml with one change, beside the shipped worlds and cameras."""
+    assert old in SORT
+    path = write(tmp_path / "missions", "sort.yaml", SORT.replace(old, new))
+    for folder in ("worlds", "cameras"):
+        link = tmp_path / "missions" / folder
+        if not link.exists():
+            link.symlink_to(ROOT / "missions" / folder)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("source", "says"),
+    [
+        ("-1", "a camera index is 0..63, got -1"),
+        ("'-3'", "a camera index is 0..63, got -3"),
+        ("64", "a camera index is 0..63, got 64"),
+        (HUGE, "a camera index is 0..63"),
+        ("/dev/nosuchcamera", "/dev/nosuchcamera: cannot open it"),
+        ("/dev/null", "is a camera device"),  # checked: a character device, so accepted
+        ("nosuch.avi", "missions/nosuch.avi: cannot open it"),
+    ],
+)
+def test_camera_sources_are_checked_before_opencv_sees_them(tmp_path, source, says):
+    path = sort_variant(tmp_path, "source: sim,", f"source: {source},")
+    found = issues(path)
+    if source == "/dev/null":
+        assert not any("source" in f for f in found), found
+        return
+    assert any(f.startswith(f"{path}:8:") and "camera: source: " in f and says in f for f in found)
+
+
+def test_a_sim_camera_needs_a_world(tmp_path):
+    path = sort_variant(tmp_path, "world: worlds/default.yaml\n", "")
+    found = issues(path)
+    assert any("camera: the simulated camera (source: sim) films the mission's world" in f
+               for f in found), found  # fmt: skip
+
+
+def test_a_blackboard_value_of_the_wrong_type_for_a_port(tmp_path):
+    path = write(
+        tmp_path,
+        "m.yaml",
+        "device: mock\nblackboard:\n  target: 5\ntree:\n  sequence: [sortable]\n",
+    )
+    _, found = validate_mission(path)
+    (problem,) = [str(f) for f in found if "blackboard" in str(f)]
+    assert problem.startswith(f"{path}:3:11: blackboard: 'target' is read by sortable")
+    assert "expected a mapping, got int 5" in problem
+
+
+def test_what_validates_runs_detect_with_a_colour_named_twice(tmp_path):
+    mission = ROOT / "missions/skills/detect.yaml"
+    text = mission.read_text().replace(
+        "detect: {min_objects: 6}", "detect: {colours: [green, green]}"
+    )
+    path = write(tmp_path / "missions/skills", "detect.yaml", text)
+    for folder in ("worlds", "cameras"):
+        (tmp_path / "missions" / folder).symlink_to(ROOT / "missions" / folder)
+    assert issues(path) == []
+    result = run_mission(path, report_path=tmp_path / "r.json")
+    assert result.outcome == "success", result.reason
