@@ -257,8 +257,14 @@ def check_limits(
             stack[-1][1] += values
             stack[-1][2] = max(stack[-1][2], depth + 1)
 
+    # libyaml's parser when there is one (an order of magnitude faster); it counts in bytes
     try:
-        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        encoded = text.encode("utf-8")
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    except UnicodeEncodeError:  # lone surrogates: only the pure-Python reader takes them
+        encoded, loader = b"", yaml.SafeLoader
+    try:
+        for event in yaml.parse(text, Loader=loader):
             if isinstance(event, yaml.CollectionStartEvent):
                 add(1, 0, event.start_mark)
                 stack.append([event.anchor, 1, 0])
@@ -276,8 +282,11 @@ def check_limits(
                     add(values, depth, event.start_mark)
                 # an alias to an open or unknown anchor: the composer reports it
     except yaml.reader.ReaderError as error:
+        position = error.position
+        if loader is not yaml.SafeLoader:  # a byte offset into the UTF-8 text
+            position = len(encoded[:position].decode("utf-8", "ignore"))
         problem = f"character #x{error.character:04x} is not allowed in YAML ({error.reason})"
-        raise YamlSyntaxError(_text_mark(text, file, error.position), problem) from None
+        raise YamlSyntaxError(_text_mark(text, file, position), problem) from None
     except yaml.YAMLError:
         return  # other syntax errors: parse_yaml reports them with their marks
 
