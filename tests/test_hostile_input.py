@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 from test_mission_support import ROOT, write
 
+from arborist.cli import main
 from arborist.mission import run_mission, validate_mission
 from arborist.mission.load import Trust
 from arborist.mission.validate import MAX_SUBTREE_DEPTH, MAX_TREE_NODES
@@ -176,15 +177,21 @@ def test_special_and_oversized_files_are_refused(tmp_path):
         ("def f():\n    f()\nf()", "RecursionError"),
     ],
 )
-def test_plugins_that_exit_while_importing_are_that_plugins_error(tmp_path, code, says):
+def test_plugins_that_exit_while_importing_are_that_plugins_error(tmp_path, capsys, code, says):
     write(tmp_path, "plugins/bad.py", code + "\n")
     path = write(tmp_path, "m.yaml", "device: mock\nplugins: plugins\ntree: succeed\n")
-    result = cli("validate", str(path))
-    assert result.returncode == 2, result.stderr
-    assert "bad.py" in result.stderr and says in result.stderr
-    result = cli("run", str(path), "--report", str(tmp_path / "r.json"))
-    assert result.returncode == 2
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.py" in err and says in err
+    assert main(["run", str(path), "--report", str(tmp_path / "r.json")]) == 2
     assert json.loads((tmp_path / "r.json").read_text())["outcome"] == "invalid"
+
+
+def test_a_plugin_exiting_0_is_exit_2_from_the_command_too(tmp_path):
+    write(tmp_path, "plugins/bad.py", "raise SystemExit(0)\n")
+    path = write(tmp_path, "m.yaml", "device: mock\nplugins: plugins\ntree: succeed\n")
+    result = cli("validate", str(path))
+    assert result.returncode == 2 and "SystemExit(0)" in result.stderr
 
 
 EXITING_NODE = '''
@@ -203,11 +210,11 @@ class Leave(Node):
 '''
 
 
-def test_a_node_calling_sys_exit_stops_the_arm_and_writes_the_report(tmp_path):
+def test_a_node_calling_sys_exit_stops_the_arm_and_writes_the_report(tmp_path, capsys):
     write(tmp_path, "plugins/leave.py", EXITING_NODE)
     path = write(tmp_path, "m.yaml", "device: mock\nplugins: plugins\ntree: leave\n")
-    result = cli("run", str(path), "--report", str(tmp_path / "r.json"))
-    assert result.returncode == 3, result.stderr
+    assert main(["run", str(path), "--report", str(tmp_path / "r.json")]) == 3
+    assert "Traceback" not in capsys.readouterr().err
     report = json.loads((tmp_path / "r.json").read_text())
     assert report["outcome"] == "error" and report["reason"].startswith("SystemExit: 5")
     assert "robot.stop" not in " ".join(report["errors"])  # stop() was called and answered
