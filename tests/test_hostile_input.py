@@ -19,6 +19,7 @@ import pytest
 from test_mission_support import ROOT, write
 
 from arborist.cli import main
+from arborist.drivers import connect
 from arborist.mission import run_mission, validate_mission
 from arborist.mission.load import Trust
 from arborist.mission.validate import MAX_SUBTREE_DEPTH, MAX_TREE_NODES
@@ -217,7 +218,16 @@ def test_a_node_calling_sys_exit_stops_the_arm_and_writes_the_report(tmp_path, c
     assert "Traceback" not in capsys.readouterr().err
     report = json.loads((tmp_path / "r.json").read_text())
     assert report["outcome"] == "error" and report["reason"].startswith("SystemExit: 5")
-    assert "robot.stop" not in " ".join(report["errors"])  # stop() was called and answered
+    calls = []
+
+    def spy_connect(device, mission, seed, realtime):
+        robot = connect(device, robot=mission.robot, seed=seed)
+        stop = robot.stop
+        robot.stop = lambda: (calls.append("stop"), stop())[1]
+        return robot
+
+    result = run_mission(path, report_path=tmp_path / "r2.json", connect=spy_connect)
+    assert result.exit_code == 3 and calls == ["stop"]  # the arm was held
 
 
 @pytest.mark.parametrize(
