@@ -113,3 +113,57 @@ def test_a_plugins_own_keyboard_interrupt_is_not_a_signal():
         assert signals.is_signal(signals.Interrupted())
         assert signals.is_signal(signals.Terminated(signal.SIGTERM))
     assert signals.is_signal(KeyboardInterrupt())  # a library caller's Ctrl-C
+
+
+SELF_SIGNAL_NODE = '''
+import os
+import signal
+
+from arborist.behaviours import Node, Param, Status
+
+
+class Signal(Node):
+    """Send this process a signal on the third tick."""
+
+    type_name = "send_signal"
+    signum = Param(int, 15)
+
+    def initialise(self) -> None:
+        self.ticks = 0
+
+    def update(self) -> Status:
+        self.ticks += 1
+        if self.ticks == 3:
+            os.kill(os.getpid(), self.signum)
+        return Status.RUNNING
+'''
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_mid_run_holds_the_arm(tmp_path, signum):
+    from test_mission_support import write
+
+    from arborist.drivers import connect
+    from arborist.mission import run_mission
+
+    write(tmp_path, "plugins/nodes.py", SELF_SIGNAL_NODE)
+    path = write(
+        tmp_path,
+        "m.yaml",
+        f"device: mock\nplugins: plugins\ntree: {{send_signal: {{signum: {int(signum)}}}}}\n",
+    )
+    calls = []
+
+    def spy_connect(device, mission, seed, realtime):
+        robot = connect(device, robot=mission.robot, seed=seed)
+        stop, close = robot.stop, robot.close
+        robot.stop = lambda: (calls.append("stop"), stop())[1]
+        robot.close = lambda: (calls.append("close"), close())[1]
+        return robot
+
+    with signals.handled():
+        result = run_mission(path, report_path=tmp_path / "r.json", connect=spy_connect)
+    assert result.outcome == "interrupted" and result.exit_code == CODES[signum]
+    assert calls[0] == "stop" and "close" in calls
+    data = json.loads((tmp_path / "r.json").read_text())
+    assert data["ticks"] == 2 and signal.Signals(signum).name in data["reason"]
