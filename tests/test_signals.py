@@ -22,10 +22,11 @@ STARTUP_S = 0.25
 CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
-def start_run(report: Path, *extra: str) -> subprocess.Popen:
+def start_run(report: Path) -> subprocess.Popen:
     env = {**os.environ, "ARBORIST_NO_VIEW": "1"}
     return subprocess.Popen(
-        [sys.executable, "-m", "arborist", "run", SORT, "--report", str(report), *extra],
+        # --realtime: the run lasts far longer than the latest moment a test signals it at
+        [sys.executable, "-m", "arborist", "run", SORT, "--realtime", "--report", str(report)],
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
