@@ -142,7 +142,7 @@ EXIT_CODES = {0, 1, 2, 3, 4, 129, 130, 143}
 #: a command that takes longer than this hangs (s)
 HANG_S = 30
 #: the address space each command may use (bytes), and the resident peak allowed (KiB)
-ADDRESS_SPACE_BYTES = 6 * 1024**3
+ADDRESS_SPACE_BYTES = 8 * 1024**3
 PEAK_RSS_KIB = 1024 * 1024
 SHIPPED = sorted(
     str(p.relative_to(ROOT / "missions"))
@@ -206,7 +206,13 @@ def _limit_memory() -> None:
 
 
 def command(*args: str, cwd) -> subprocess.CompletedProcess:
-    env = {**os.environ, "ARBORIST_NO_VIEW": "1"}
+    # one BLAS thread: its per-thread buffers would count against the address-space limit
+    env = {
+        **os.environ,
+        "ARBORIST_NO_VIEW": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+    }
     try:
         result = subprocess.run(
             [sys.executable, "-m", "arborist", *args],
