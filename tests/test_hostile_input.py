@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 from test_mission_support import ROOT, write
 
+from arborist.cli import main
+from arborist.drivers import connect
 from arborist.mission import run_mission, validate_mission
 from arborist.mission.load import Trust
 from arborist.mission.validate import MAX_SUBTREE_DEPTH, MAX_TREE_NODES
@@ -176,15 +178,21 @@ def test_special_and_oversized_files_are_refused(tmp_path):
         ("def f():\n    f()\nf()", "RecursionError"),
     ],
 )
-def test_plugins_that_exit_while_importing_are_that_plugins_error(tmp_path, code, says):
+def test_plugins_that_exit_while_importing_are_that_plugins_error(tmp_path, capsys, code, says):
     write(tmp_path, "plugins/bad.py", code + "\n")
     path = write(tmp_path, "m.yaml", "device: mock\nplugins: plugins\ntree: succeed\n")
-    result = cli("validate", str(path))
-    assert result.returncode == 2, result.stderr
-    assert "bad.py" in result.stderr and says in result.stderr
-    result = cli("run", str(path), "--report", str(tmp_path / "r.json"))
-    assert result.returncode == 2
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.py" in err and says in err
+    assert main(["run", str(path), "--report", str(tmp_path / "r.json")]) == 2
     assert json.loads((tmp_path / "r.json").read_text())["outcome"] == "invalid"
+
+
+def test_a_plugin_exiting_0_is_exit_2_from_the_command_too(tmp_path):
+    write(tmp_path, "plugins/bad.py", "raise SystemExit(0)\n")
+    path = write(tmp_path, "m.yaml", "device: mock\nplugins: plugins\ntree: succeed\n")
+    result = cli("validate", str(path))
+    assert result.returncode == 2 and "SystemExit(0)" in result.stderr
 
 
 EXITING_NODE = '''
@@ -203,14 +211,23 @@ class Leave(Node):
 '''
 
 
-def test_a_node_calling_sys_exit_stops_the_arm_and_writes_the_report(tmp_path):
+def test_a_node_calling_sys_exit_stops_the_arm_and_writes_the_report(tmp_path, capsys):
     write(tmp_path, "plugins/leave.py", EXITING_NODE)
     path = write(tmp_path, "m.yaml", "device: mock\nplugins: plugins\ntree: leave\n")
-    result = cli("run", str(path), "--report", str(tmp_path / "r.json"))
-    assert result.returncode == 3, result.stderr
+    assert main(["run", str(path), "--report", str(tmp_path / "r.json")]) == 3
+    assert "Traceback" not in capsys.readouterr().err
     report = json.loads((tmp_path / "r.json").read_text())
     assert report["outcome"] == "error" and report["reason"].startswith("SystemExit: 5")
-    assert "robot.stop" not in " ".join(report["errors"])  # stop() was called and answered
+    calls = []
+
+    def spy_connect(device, mission, seed, realtime):
+        robot = connect(device, robot=mission.robot, seed=seed)
+        stop = robot.stop
+        robot.stop = lambda: (calls.append("stop"), stop())[1]
+        return robot
+
+    result = run_mission(path, report_path=tmp_path / "r2.json", connect=spy_connect)
+    assert result.exit_code == 3 and calls == ["stop"]  # the arm was held
 
 
 @pytest.mark.parametrize(
@@ -232,3 +249,67 @@ def test_bad_cli_values_are_usage_errors(tmp_path):
     assert cli("run", "missions/sort.yaml", "--seed", "-1", cwd=ROOT).returncode == 2
     assert cli("run", "missions/sort.yaml", "--seed", HUGE, cwd=ROOT).returncode == 2
     assert cli("validate", "/dev/null/x").returncode == 2
+
+
+def sort_variant(tmp_path, old: str, new: str) -> Path:
+    """missions/sort.yaml with one change, beside the shipped worlds and cameras."""
+    assert old in SORT
+    path = write(tmp_path / "missions", "sort.yaml", SORT.replace(old, new))
+    for folder in ("worlds", "cameras"):
+        link = tmp_path / "missions" / folder
+        if not link.exists():
+            link.symlink_to(ROOT / "missions" / folder)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("source", "says"),
+    [
+        ("-1", "a camera index is 0..63, got -1"),
+        ("'-3'", "a camera index is 0..63, got -3"),
+        ("64", "a camera index is 0..63, got 64"),
+        (HUGE, "a camera index is 0..63"),
+        ("/dev/nosuchcamera", "/dev/nosuchcamera: cannot open it"),
+        ("/dev/null", "is a camera device"),  # checked: a character device, so accepted
+        ("nosuch.avi", "missions/nosuch.avi: cannot open it"),
+    ],
+)
+def test_camera_sources_are_checked_before_opencv_sees_them(tmp_path, source, says):
+    path = sort_variant(tmp_path, "source: sim,", f"source: {source},")
+    found = issues(path)
+    if source == "/dev/null":
+        assert not any("source" in f for f in found), found
+        return
+    assert any(f.startswith(f"{path}:8:") and "camera: source: " in f and says in f for f in found)
+
+
+def test_a_sim_camera_needs_a_world(tmp_path):
+    path = sort_variant(tmp_path, "world: worlds/default.yaml\n", "")
+    found = issues(path)
+    assert any("camera: the simulated camera (source: sim) films the mission's world" in f
+               for f in found), found  # fmt: skip
+
+
+def test_a_blackboard_value_of_the_wrong_type_for_a_port(tmp_path):
+    path = write(
+        tmp_path,
+        "m.yaml",
+        "device: mock\nblackboard:\n  target: 5\ntree:\n  sequence: [sortable]\n",
+    )
+    _, found = validate_mission(path)
+    (problem,) = [str(f) for f in found if "blackboard" in str(f)]
+    assert problem.startswith(f"{path}:3:11: blackboard: 'target' is read by sortable")
+    assert "expected a mapping, got int 5" in problem
+
+
+def test_what_validates_runs_detect_with_a_colour_named_twice(tmp_path):
+    mission = ROOT / "missions/skills/detect.yaml"
+    text = mission.read_text().replace(
+        "detect: {min_objects: 6}", "detect: {colours: [green, green]}"
+    )
+    path = write(tmp_path / "missions/skills", "detect.yaml", text)
+    for folder in ("worlds", "cameras"):
+        (tmp_path / "missions" / folder).symlink_to(ROOT / "missions" / folder)
+    assert issues(path) == []
+    result = run_mission(path, report_path=tmp_path / "r.json")
+    assert result.outcome == "success", result.reason

@@ -34,13 +34,27 @@ def arborist(*args: str, cwd: Path | None = None, timeout: float = 120):
     )
 
 
-def test_a_report_path_that_is_a_folder_is_exit_4_after_the_run(tmp_path, capsys):
+def test_a_report_path_that_is_a_folder_or_a_device_is_refused_before_the_run(tmp_path, capsys):
     report = tmp_path / "r.json"
     report.mkdir()
     assert main(["run", FALLBACK, "--report", str(report)]) == EXIT_WRITE_ERROR
     err = capsys.readouterr().err
-    assert f"the report was not written: cannot write {report}: it is a folder" in err
-    assert "Traceback" not in err
+    assert f"arborist: cannot write {report}: it is a folder" in err
+    assert "Traceback" not in err and "success" not in err  # nothing ran
+    assert main(["run", FALLBACK, "--report", "/dev/null"]) == EXIT_WRITE_ERROR
+    assert "cannot write /dev/null: it is not a regular file" in capsys.readouterr().err
+    assert Path("/dev/null").is_char_device()
+
+
+def test_a_report_that_becomes_a_folder_during_the_run_is_exit_4_after_it(tmp_path):
+    report = tmp_path / "r.json"
+
+    def plant_folder(snapshot):
+        report.mkdir(exist_ok=True)
+
+    result = run_mission(FALLBACK, device="mock", report_path=report, observers=[plant_folder])
+    assert result.outcome == "success" and result.exit_code == EXIT_WRITE_ERROR
+    assert result.write_error == f"cannot write {report}: it is a folder"
 
 
 def test_a_report_folder_that_cannot_be_made_is_exit_4(tmp_path, capsys):
