@@ -14,6 +14,7 @@ from test_mission_support import ROOT, generic_registry, patch_entry_points, wri
 from arborist.cli import main
 from arborist.cli.mission import view_wanted
 from arborist.mission import MissionRun, run_mission, validate_mission
+from arborist.recording.reader import load_run
 from arborist.robot import Gains, GainScheduleEntry, builtin_robot_path
 from arborist.testing import MissionHarness
 from arborist.tuning import write_schedule
@@ -43,9 +44,7 @@ class FakeClock:
 
 
 # ---------------------------------------------------------------- the CLI records, replay plays
-def test_a_cli_run_writes_report_telemetry_and_tree_log_that_replay_loads(
-    tmp_path, monkeypatch, capsys
-):
+def test_a_cli_run_writes_report_and_recording_that_replay_loads(tmp_path, monkeypatch, capsys):
     patch_entry_points(monkeypatch)
     report = tmp_path / "runs" / "sort-2.json"
     code = main(["run", str(SORT), "--device", "mock", "--seed", "2", "--report", str(report)])
@@ -56,10 +55,9 @@ def test_a_cli_run_writes_report_telemetry_and_tree_log_that_replay_loads(
     files = run_files(report)
     data = json.loads(files.report.read_text())
     assert data["outcome"] == "success"
-    header = files.telemetry.read_text().splitlines()[0]
-    assert header.startswith("time_s,") and "q0_rad" in header
+    assert files.recording.is_file() and not files.telemetry.exists() and not files.tree.exists()
     recording = load_recording(report)
-    assert recording.tree is not None and len(recording.tree.time_s) == data["ticks"]
+    assert recording.tree is not None and 1 < len(recording.tree.time_s) < data["ticks"]
     assert len(recording.robot_time_s) > data["ticks"]  # telemetry: every exchange
     assert recording.end_s == pytest.approx(data["duration_s"], abs=0.05)
     layout, statuses = recording.tree.statuses_at(len(recording.tree.time_s) - 1)
@@ -81,7 +79,7 @@ def test_the_cli_opens_a_live_view_that_never_waits_for_a_browser(tmp_path, monk
     assert main(["run", str(SORT_SHAPED), "--report", str(report)]) == 0
     out = capsys.readouterr().out
     assert "live view: http://127.0.0.1:" in out
-    assert run_files(report).tree.is_file() and run_files(report).telemetry.is_file()
+    assert run_files(report).recording.is_file()
 
 
 @pytest.mark.parametrize(
@@ -176,7 +174,9 @@ def test_mission_run_step_by_step_matches_run_mission(tmp_path, registry):
     assert stepped.report.ticks == whole.report.ticks
     assert stepped.report.duration_s == pytest.approx(whole.report.duration_s, abs=1e-9)
     assert json.loads((tmp_path / "step.json").read_text())["outcome"] == "success"
-    assert len(load_recording(tmp_path / "step.json").tree.time_s) == stepped.report.ticks
+    log = load_run(tmp_path / "step.json")
+    assert log.tree_events[-1].tick == stepped.report.ticks  # the root's success, last tick
+    assert log.tree_events[-1].status == "SUCCESS" and log.tree_events[-1].node == 0
     assert run.finish("failure", "again") is not None and run.outcome == "success"  # idempotent
 
 
@@ -310,3 +310,6 @@ def test_a_run_that_cannot_connect_leaves_no_earlier_recordings_beside_its_repor
     assert result.outcome == "error" and "DeviceNotFound" in result.reason
     assert report.is_file()
     assert not files.tree.exists() and not files.telemetry.exists()
+    log = load_run(files.recording)  # this run's own recording: its inputs and its report
+    assert log.complete and log.inputs["device"] == "hid" and log.empty
+    assert log.report["outcome"] == "error"

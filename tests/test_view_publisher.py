@@ -214,14 +214,11 @@ def test_a_followed_world_moves_objects_as_the_skills_move_them():
         np.testing.assert_allclose(sink.transforms[path][:3, 3], tool)
 
 
-def test_run_observers_record_the_tree_and_skip_the_view_when_asked(tmp_path):
-    from arborist.view import TreeRecorder, live_view_of, run_observers
+def test_run_observers_skip_the_view_when_asked(tmp_path):
+    from arborist.view import live_view_of, run_observers
 
     observers = run_observers(ROBOT, tmp_path / "runs" / "m-0.json", view=False)
-    assert len(observers) == 1 and isinstance(observers[0], TreeRecorder)
-    assert observers[0].path == tmp_path / "runs" / "m-0.tree.jsonl"
-    assert live_view_of(observers) is None
-    observers[0].close()
+    assert observers == [] and live_view_of(observers) is None  # MissionRun records itself
 
 
 def test_a_killed_feeder_stops_the_view_without_hanging_the_caller():

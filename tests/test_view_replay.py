@@ -1,4 +1,5 @@
-"""Recording tree snapshots and replaying a run (telemetry + tree log) into the scene."""
+"""Replaying a run into the scene: runs of the older format (telemetry CSV + tree log) and
+recorded mission runs (MCAP)."""
 
 from __future__ import annotations
 
@@ -13,25 +14,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from arborist.view import LiveView, ReplayError, TreeRecorder, load_recording, play, run_files
+from arborist.view import LiveView, ReplayError, load_recording, play, run_files
 from arborist.view.backend import RecordingSink
 from arborist.view.replay import load_tree_log
-
-
-class Snapshot:
-    """The fields of a mission TickSnapshot that the recorder reads."""
-
-    def __init__(self, tick, time_s, root, q=None):
-        self.tick = tick
-        self.time_s = time_s
-        self.root = root
-        self.statuses = {n.id: n.status for n in root.iterate()}
-        self._q = q
-
-    def robot_status(self):
-        if self._q is None:
-            return None
-        return type("S", (), {"q": np.array(self._q), "gripper_opening": 0.5})()
+from arborist.view.tree_panel import TreeLayout
 
 
 def _root():
@@ -45,23 +31,25 @@ def _root():
     )
 
 
+_LETTER = {"RUNNING": "R", "SUCCESS": "S", "FAILURE": "F", "INVALID": "I"}
+
+
 def _record(path, ticks=3, with_q=True):
+    """A tree log of the older format (what runs recorded before MCAP), written by hand."""
     root = _root()
-    with TreeRecorder(path) as recorder:
-        for k in range(ticks):
-            root.tick_once()
-            recorder(Snapshot(k + 1, 0.1 * k, root, [0.1 * k, 0.5, 0.0] if with_q else None))
+    layout = TreeLayout.from_root(root)
+    lines = [{"type": "tree", "version": 1, "rows": layout.to_json()}]
+    for k in range(ticks):
+        root.tick_once()
+        statuses = {str(n.id): n.status.value for n in root.iterate()}
+        line = {"type": "tick", "tick": k + 1, "t": round(0.1 * k, 6)}
+        line["status"] = "".join(_LETTER[statuses[r.id]] for r in layout.rows)
+        if with_q:
+            line["q"] = [0.1 * k, 0.5, 0.0]
+            line["gripper"] = 0.5
+        lines.append(line)
+    Path(path).write_text("".join(json.dumps(x) + "\n" for x in lines))
     return root
-
-
-def test_recorder_writes_a_header_and_one_line_per_tick(tmp_path):
-    path = tmp_path / "run.tree.jsonl"
-    _record(path)
-    lines = [json.loads(line) for line in path.read_text().splitlines()]
-    assert lines[0]["type"] == "tree"
-    assert [r["name"] for r in lines[0]["rows"]] == ["Sort", "approach", "place"]
-    assert [line["status"] for line in lines[1:]] == ["RRI", "RRI", "SSS"]
-    assert lines[2]["q"] == [0.1, 0.5, 0.0] and lines[2]["t"] == 0.1
 
 
 def test_tree_log_round_trip(tmp_path):
@@ -212,7 +200,9 @@ def test_bad_speed_is_rejected(tmp_path):
 
 def test_run_file_names_come_from_the_report():
     files = run_files("runs/sort-3.json")
+    assert files.recording == Path("runs/sort-3.mcap")
     assert files.telemetry == Path("runs/sort-3.telemetry.csv")
+    assert run_files("runs/sort-3.mcap").report == Path("runs/sort-3.json")
     assert run_files("runs/sort-3").tree == run_files("runs/sort-3.tree.jsonl").tree
 
 
@@ -242,25 +232,33 @@ def test_cli_reports_a_bad_recording_without_a_traceback(tmp_path):
     assert "Traceback" not in result.stderr
 
 
-def test_a_recorded_mission_run_replays(tmp_path, capsys):
+def test_a_recorded_mission_run_replays(tmp_path):
     import arborist.mission.run as run
-    from arborist.robot import RobotDescription
-    from arborist.view import run_observers
 
     mission = Path(__file__).resolve().parents[1] / "missions" / "examples" / "sort_shaped.yaml"
     report = tmp_path / "runs" / "sort-1.json"
-    observers = run_observers(RobotDescription.default(), report, view=True)
-    assert "live view: http://127.0.0.1:" in capsys.readouterr().out
-    result = run.run_mission(mission, device="mock", report_path=report, observers=observers)
+    result = run.run_mission(mission, device="mock", report_path=report, record=True)
     assert result.outcome != "invalid", result.issues
     assert result.outcome == "success", result.reason
+    assert run_files(report).recording.is_file() and not run_files(report).tree.exists()
     recording = load_recording(report)
-    assert recording.tree is not None and len(recording.tree.time_s) == result.report.ticks
+    assert recording.tree is not None and len(recording.tree.time_s) > 1
+    assert len(recording.robot_time_s) > result.report.ticks  # every exchange, not every tick
     layout, statuses = recording.tree.statuses_at(len(recording.tree.time_s) - 1)
-    assert statuses[layout.rows[0].id] == "SUCCESS"  # the root, at the last tick
+    assert statuses[layout.rows[0].id] == "SUCCESS"  # the root, at the end
     clock = FakeClock()
     sink = RecordingSink()
     with LiveView(sink_factory=lambda: sink) as view:
         play(recording, view, speed=50.0, clock=clock, sleep=clock.sleep)
         view.flush()
         assert view.scene.statuses[layout.rows[0].id] == "SUCCESS"
+        np.testing.assert_allclose(view.scene._q, recording.q_rad[-1])
+
+
+def test_cli_refuses_a_recording_with_nothing_to_play(tmp_path):
+    from arborist.recording.writer import McapLog
+
+    McapLog(tmp_path / "empty.mcap").close()
+    result = _cli("empty.mcap", "--no-wait", cwd=tmp_path)
+    assert result.returncode == 2
+    assert "nothing to play" in result.stderr and "Traceback" not in result.stderr

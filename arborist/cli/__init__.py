@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from arborist import __version__
 
-COMMAND_MODULES: tuple[str, ...] = ("calibrate", "mission", "device", "replay", "tune")
+COMMAND_MODULES: tuple[str, ...] = ("calibrate", "mission", "device", "replay", "recording", "tune")
 
 EXIT_OK = 0
 EXIT_FAILURE = 1

@@ -131,7 +131,7 @@ def _run(args: argparse.Namespace) -> int:
     for problem in report.errors if not result.issues else []:
         print(f"arborist: {problem}", file=sys.stderr)
     print(f"report: {result.report_path}", file=stream)
-    if not result.issues and run_files(result.report_path).tree.is_file():
+    if not result.issues and run_files(result.report_path).recording.is_file():
         print(f"replay: arborist replay {result.report_path}", file=stream)
     return result.exit_code
 

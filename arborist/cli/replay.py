@@ -12,14 +12,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "replay",
         help="play a recorded run back in the live view",
         description=(
-            "Play a recorded run (the drivers' telemetry <run>.telemetry.csv and the tree log "
-            "<run>.tree.jsonl, beside the report <run>.json) back in the meshcat scene. RUN is "
-            "the report path or its stem, e.g. runs/sort-0."
+            "Play a recorded run (its recording <run>.mcap beside the report <run>.json: arm, "
+            "tree, world and objects) back in the meshcat scene. RUN is the report path, the "
+            ".mcap file or the stem, e.g. runs/sort-0. Runs of the older format (<run>."
+            "telemetry.csv and <run>.tree.jsonl) still play. A recording with nothing to play "
+            "is an error (exit 2)."
         ),
     )
     parser.add_argument("run", metavar="RUN", nargs="?", help="report path or stem of the run")
-    parser.add_argument("--telemetry", metavar="CSV", help="telemetry file (default: from RUN)")
-    parser.add_argument("--tree", metavar="JSONL", help="tree log file (default: from RUN)")
+    parser.add_argument("--telemetry", metavar="CSV", help="older format: a telemetry CSV file")
+    parser.add_argument("--tree", metavar="JSONL", help="older format: a tree log file")
     parser.add_argument("--speed", type=float, default=1.0, help="x real time (default 1)")
     parser.add_argument("--from", dest="start_s", type=float, help="start at robot time S (s)")
     parser.add_argument("--to", dest="end_s", type=float, help="stop at robot time S (s)")
@@ -31,7 +33,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--hold", action="store_true", help="keep the scene served after the end until Ctrl-C"
     )
     parser.add_argument("--robot", help="robot description (built-in name or path)")
-    parser.add_argument("--world", metavar="FILE", help="draw this world's table, objects, bins")
+    parser.add_argument(
+        "--world", metavar="FILE", help="draw this world's table, objects, bins (older format)"
+    )
     parser.set_defaults(handler=run)
 
 
@@ -54,6 +58,10 @@ def run(args: argparse.Namespace) -> int:
         world = _load_world(args.world) if args.world else None
     except (ReplayError, RobotDescriptionError, ValueError) as error:
         print(f"arborist replay: {error}", file=sys.stderr)
+        return 2
+    if recording.empty:
+        where = args.run or args.telemetry or args.tree
+        print(f"arborist replay: {where}: the recording holds nothing to play", file=sys.stderr)
         return 2
     try:
         view = LiveView(description)

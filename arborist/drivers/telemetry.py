@@ -1,6 +1,14 @@
-"""Telemetry: every state exchange as one CSV row (seed section 3 keeps its data as CSV).
+"""Telemetry: the drivers' hook that sees every state exchange, kept in batches.
 
-Columns carry their units: time_s, setpoint sp0_rad..sp2_rad, positions q0_rad.., velocities
+A driver calls `recorder.record(setpoint_rad, status)` after every exchange (on a threaded link,
+from its poller thread). That call only appends the two references to a pending batch (the
+Status is immutable and a new setpoint array replaces the old one, so nothing is copied); the
+batch is turned into rows later, in one go: by `flush()` (the run's recorder calls it between
+ticks), when `batch_rows` are pending, or at close. Rows then go to the CSV file (if `path`),
+to memory (if `keep`) and to `on_batch` (the run recording's encoder), so no exchange waits on
+a file or an encoder.
+
+CSV columns carry their units: time_s, setpoint sp0_rad..sp2_rad, positions q0_rad.., velocities
 qd0_rad_s.., load-cell torques tau0_nm.., gripper_opening (0..1) and the raw status flags.
 `load_telemetry` reads a file back into arrays and names file, line and column on bad input.
 """
@@ -9,6 +17,8 @@ from __future__ import annotations
 
 import csv
 import math
+import threading
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
@@ -27,6 +37,11 @@ COLUMNS: tuple[str, ...] = (
     "gripper_opening",
     "flags",
 )
+#: pending exchanges that make a batch is flushed from the recording thread itself
+BATCH_ROWS = 4096
+
+Sample = tuple[np.ndarray | None, Status]
+"""One exchange as recorded: the setpoint in force (None before the first) and the state."""
 
 
 class TelemetryError(ValueError):
@@ -49,18 +64,63 @@ class Telemetry:
     def __len__(self) -> int:
         return len(self.time_s)
 
+    def table(self) -> np.ndarray:
+        """The samples as one (n, len(COLUMNS)) float array in column order."""
+        return np.column_stack(
+            (
+                self.time_s,
+                self.setpoint_rad,
+                self.q_rad,
+                self.qd_rad_s,
+                self.torque_nm,
+                self.gripper_opening,
+                self.flags.astype(float),
+            )
+        ).reshape(-1, len(COLUMNS))
+
+
+def samples_table(samples: Sequence[Sample]) -> np.ndarray:
+    """Exchanges as one (n, len(COLUMNS)) float array in column order (NaN setpoint if none)."""
+    table = np.empty((len(samples), len(COLUMNS)))
+    nan3 = (math.nan,) * JOINTS
+    for row, (setpoint, status) in zip(table, samples, strict=True):
+        row[0] = status.time_s
+        row[1:4] = nan3 if setpoint is None else setpoint
+        row[4:7] = status.q
+        row[7:10] = status.qd
+        row[10:13] = status.torque
+        row[13] = status.gripper_opening
+        row[14] = status.flags
+    return table
+
 
 class TelemetryRecorder:
-    """Records exchanges to a CSV file (if `path` is given) and/or keeps them in memory.
+    """The drivers' telemetry hook: batches of exchanges to a CSV file, memory and/or a callback.
 
-    `record` is called by the driver after every state exchange; writes go through a buffered file
-    so the control exchange does not wait on the disk. Close it (or the robot) to flush.
+    path: a CSV file written batch by batch. keep: keep the rows in memory for `telemetry()`
+    (default: when there is no path). on_batch: called with each batch of `Sample`s, in the
+    thread that flushes. `last_status` is the newest state recorded (no exchange to read it).
+    Close it (or the robot) to flush the rest.
     """
 
-    def __init__(self, path: str | Path | None = None, *, keep: bool | None = None):
+    def __init__(
+        self,
+        path: str | Path | None = None,
+        *,
+        keep: bool | None = None,
+        on_batch: Callable[[list[Sample]], None] | None = None,
+        batch_rows: int = BATCH_ROWS,
+    ):
         self.path = Path(path) if path is not None else None
-        self.keep = (path is None) if keep is None else keep
-        self.rows: list[tuple[float, ...]] = []
+        self.keep = (path is None and on_batch is None) if keep is None else keep
+        self.on_batch = on_batch
+        self.batch_rows = int(batch_rows)
+        self.rows: list[np.ndarray] = []
+        self.count = 0
+        self.last_status: Status | None = None
+        self._pending: list[Sample] = []
+        self._lock = threading.Lock()
+        self._flush_lock = threading.Lock()
         self._file: IO[str] | None = None
         self._writer = None
         if self.path is not None:
@@ -69,37 +129,65 @@ class TelemetryRecorder:
             self._writer.writerow(COLUMNS)
 
     def record(self, setpoint_rad: np.ndarray | None, status: Status) -> None:
-        """Append one exchange: the setpoint in force (NaN if none yet) and the state read back."""
-        sp = (math.nan,) * JOINTS if setpoint_rad is None else tuple(map(float, setpoint_rad))
-        row = (
-            status.time_s,
-            *sp,
-            *map(float, status.q),
-            *map(float, status.qd),
-            *map(float, status.torque),
-            status.gripper_opening,
-            status.flags,
-        )
-        if self.keep:
-            self.rows.append(row)
-        if self._writer is not None:
-            self._writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
-
-    def telemetry(self) -> Telemetry:
-        """The rows kept in memory, as arrays."""
-        return _arrays(np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS)))
+        """Append one exchange: the setpoint in force (None if none yet) and the state read back."""
+        with self._lock:
+            self._pending.append((setpoint_rad, status))
+            self.last_status = status
+            self.count += 1
+            full = len(self._pending) >= self.batch_rows
+        if full:
+            self.flush()
 
     def flush(self) -> None:
-        """Push buffered rows to the file."""
-        if self._file is not None:
-            self._file.flush()
+        """Hand the pending exchanges on: to on_batch, memory and the file (flushed)."""
+        with self._flush_lock:
+            with self._lock:
+                batch, self._pending = self._pending, []
+            if not batch:
+                return
+            if self.on_batch is not None:
+                self.on_batch(batch)
+            if self.keep or self._writer is not None:
+                table = samples_table(batch)
+                if self.keep:
+                    self.rows.append(table)
+                if self._writer is not None:
+                    self._writer.writerows(_csv_rows(table))
+                    self._file.flush()
+
+    def telemetry(self) -> Telemetry:
+        """The rows kept in memory (after flushing what is pending), as arrays."""
+        self.flush()
+        tables = [t for t in self.rows if len(t)]
+        table = np.concatenate(tables) if tables else np.zeros((0, len(COLUMNS)))
+        return _arrays(table)
 
     def close(self) -> None:
         """Flush and close the file (idempotent)."""
+        self.flush()
         if self._file is not None:
             self._file.close()
             self._file = None
             self._writer = None
+
+
+def _csv_rows(table: np.ndarray) -> list[list[str | int]]:
+    rows = []
+    for values in table.tolist():
+        cells: list[str | int] = [repr(v) for v in values[:-1]]
+        cells.append(int(values[-1]))
+        rows.append(cells)
+    return rows
+
+
+def write_csv(path: str | Path, telemetry: Telemetry) -> Path:
+    """Write telemetry as the CSV `load_telemetry` reads (header COLUMNS)."""
+    path = Path(path)
+    with path.open("w", newline="", encoding="utf-8") as file:
+        writer = csv.writer(file)
+        writer.writerow(COLUMNS)
+        writer.writerows(_csv_rows(telemetry.table()))
+    return path
 
 
 def _arrays(table: np.ndarray) -> Telemetry:

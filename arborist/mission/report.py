@@ -59,6 +59,8 @@ class RunReport:
         self.node_status_counts: list[dict[str, Any]] = []
         self.errors: list[str] = []
         self.extra: dict[str, Any] = {}
+        #: called as listener(event, object_id, fields) for every object call (the recording)
+        self.listeners: list[Callable[[str, str, dict[str, Any]], None]] = []
 
     def _now(self) -> float:
         try:
@@ -78,6 +80,8 @@ class RunReport:
         entry = record.setdefault(stage, {})
         entry.update(fields)
         entry["t_s"] = self._now()
+        for listener in self.listeners:
+            listener(stage, str(object_id), {**fields, "t_s": entry["t_s"]})
 
     def detected(self, object_id: str, **fields: Any) -> None:
         """What vision saw: colour, position (m), size..."""
@@ -97,7 +101,10 @@ class RunReport:
 
     def failed(self, object_id: str, reason: str, **fields: Any) -> None:
         """A failure while handling the object (there may be several, e.g. retried grasps)."""
-        self.object(object_id)["failures"].append({"reason": reason, "t_s": self._now(), **fields})
+        failure = {"reason": reason, "t_s": self._now(), **fields}
+        self.object(object_id)["failures"].append(failure)
+        for listener in self.listeners:
+            listener("failed", str(object_id), failure)
 
     def note(self, message: str, **fields: Any) -> None:
         """A line in the run log, stamped with robot time."""

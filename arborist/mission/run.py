@@ -39,27 +39,86 @@ EXIT_CODES = {
 }
 
 
-@dataclass
-class TickSnapshot:
-    """The state after one tick, for tick observers (terminal view, live view, recorders).
+class TreeIndex:
+    """The built tree numbered once, in pre-order (parents before children, left to right).
 
-    `statuses` maps each node's py_trees id (uuid) to its status; `nodes` maps the id to the
-    behaviour (with .name, .arborist_type, .arborist_mark). `robot_status()` asks the robot
-    once per snapshot (a device exchange on real hardware, so only when needed).
+    `nodes[i]` is node i, `parent[i]` its parent's number (-1 for the root), `depth[i]` its
+    depth below the root; `number` maps a node (the object) back to i. Observers refer to nodes
+    by these numbers, so nothing per tick turns ids into text or rebuilds a table.
     """
 
-    tick: int
-    time_s: float
-    root: py_trees.behaviour.Behaviour
-    statuses: dict[Any, Status]
-    nodes: dict[Any, py_trees.behaviour.Behaviour]
-    robot: Any = None
-    _robot_status: Any = None
+    def __init__(self, root: py_trees.behaviour.Behaviour):
+        self.nodes: list[py_trees.behaviour.Behaviour] = []
+        self.parent: list[int] = []
+        self.depth: list[int] = []
+        stack: list[tuple[py_trees.behaviour.Behaviour, int, int]] = [(root, -1, 0)]
+        while stack:
+            node, parent, depth = stack.pop()
+            number = len(self.nodes)
+            self.nodes.append(node)
+            self.parent.append(parent)
+            self.depth.append(depth)
+            for child in reversed(node.children):
+                stack.append((child, number, depth + 1))
+        self.number: dict[py_trees.behaviour.Behaviour, int] = {
+            node: i for i, node in enumerate(self.nodes)
+        }
+
+    def __len__(self) -> int:
+        return len(self.nodes)
+
+
+class TickSnapshot:
+    """The state after one tick, for tick observers (terminal view, live view, recorder).
+
+    `changes` lists (node number, status) for the nodes whose status changed in this tick, or
+    that were ticked and ended (SUCCESS/FAILURE) in it, in the order met; node numbers index
+    `index` (the run's TreeIndex). Observers that need only what changed read `changes`: their
+    cost follows the tick's work, not the tree's size. `statuses` (node id -> Status of every
+    node) and `nodes` (id -> behaviour) remain for observers that want the whole tree; the
+    former is built on first use. `robot_status()` is the newest state the run already has
+    (the telemetry hook's last sample) and asks the robot only when there is none.
+    """
+
+    def __init__(
+        self,
+        tick: int,
+        time_s: float,
+        root: py_trees.behaviour.Behaviour,
+        statuses: dict[Any, Status] | None = None,
+        nodes: dict[Any, py_trees.behaviour.Behaviour] | None = None,
+        robot: Any = None,
+        _robot_status: Any = None,
+        *,
+        changes: list[tuple[int, Status]] | None = None,
+        index: TreeIndex | None = None,
+        last_status: Callable[[], Any] | None = None,
+    ):
+        self.tick = tick
+        self.time_s = time_s
+        self.root = root
+        self._statuses = statuses
+        self.nodes = nodes if nodes is not None else {n.id: n for n in root.iterate()}
+        self.robot = robot
+        self._robot_status = _robot_status
+        self.changes = changes
+        self.index = index
+        self._last_status = last_status
+
+    @property
+    def statuses(self) -> dict[Any, Status]:
+        """Node id -> status of every node (built on first use: O(tree size))."""
+        if self._statuses is None:
+            self._statuses = {node.id: node.status for node in self.root.iterate()}
+        return self._statuses
 
     def robot_status(self) -> Any:
         """The robot's status (.q, .qd, .torque) at this tick, or None without a robot."""
-        if self._robot_status is None and self.robot is not None:
-            self._robot_status = self.robot.status()
+        if self._robot_status is None:
+            if self._last_status is not None:
+                self._robot_status = self._last_status()
+            if self._robot_status is None and self.robot is not None:
+                self._robot_status = self.robot.status()
         return self._robot_status
 
     def statuses_by_name(self) -> dict[str, str]:
@@ -91,6 +150,18 @@ def default_report_path(mission_path: str | Path, seed: int) -> Path:
     return Path("runs") / f"{Path(mission_path).stem}-{seed}.json"
 
 
+def _watch_stops(node: py_trees.behaviour.Behaviour, stopped: list) -> None:
+    """Note `node` in `stopped` whenever it is stopped: the one way a node's status changes
+    (to INVALID, by a composite or decorator above it) without py_trees' tick visiting it."""
+    inner = node.stop
+
+    def stop(new_status: Status = Status.INVALID) -> None:
+        inner(new_status)
+        stopped.append(node)
+
+    node.stop = stop  # type: ignore[method-assign]
+
+
 def _describe(node: py_trees.behaviour.Behaviour) -> str:
     kind = getattr(node, "arborist_type", type(node).__name__)
     mark = getattr(node, "arborist_mark", "")
@@ -110,11 +181,36 @@ class Runner:
         self.context = context
         self.observers = observers
         self.robot = context.robot
-        self.root = build_tree(mission, context)
+        self._take_tree(build_tree(mission, context))
+
+    @classmethod
+    def of_tree(
+        cls, root: py_trees.behaviour.Behaviour, context: Any, observers: list[TickObserver]
+    ) -> Runner:
+        """A Runner around a tree built elsewhere (benchmarks, tools); `context` needs
+        `robot` (with now()) and `tick_hooks`."""
+        runner = cls.__new__(cls)
+        runner.mission = None
+        runner.context = context
+        runner.observers = observers
+        runner.robot = context.robot
+        runner._take_tree(root)
+        return runner
+
+    def _take_tree(self, root: py_trees.behaviour.Behaviour) -> None:
+        self.root = root
         self.counts: dict[Any, dict[Status, int]] = {}
         self.nodes = {node.id: node for node in self.root.iterate()}
         self.last_failed_leaf: py_trees.behaviour.Behaviour | None = None
         self.ticks = 0
+        self.index = TreeIndex(self.root)
+        #: the newest robot state without an exchange (the recording's telemetry hook), or None
+        self.last_status: Callable[[], Any] | None = None
+        self._shown: dict[py_trees.behaviour.Behaviour, Status] = {}
+        self._stopped: list[py_trees.behaviour.Behaviour] = []
+        if self.observers:
+            for node in self.index.nodes:
+                _watch_stops(node, self._stopped)
 
     def seed_blackboard(self) -> None:
         py_trees.blackboard.Blackboard.clear()
@@ -127,6 +223,8 @@ class Runner:
         counts = self.counts
         for hook in self.context.tick_hooks:
             hook()
+        observers = self.observers
+        visited = [] if observers else None
         for node in self.root.tick():
             status = node.status
             per_node = counts.get(node.id)
@@ -135,19 +233,50 @@ class Runner:
             per_node[status] = per_node.get(status, 0) + 1
             if status is Status.FAILURE and not node.children:
                 self.last_failed_leaf = node
+            if visited is not None:
+                visited.append(node)
         self.ticks += 1
-        if self.observers:
+        if observers:
             snapshot = TickSnapshot(
-                tick=self.ticks,
-                time_s=self.robot.now(),
-                root=self.root,
-                statuses={node.id: node.status for node in self.root.iterate()},
-                nodes=self.nodes,
-                robot=self.robot,
+                self.ticks,
+                self.robot.now(),
+                self.root,
+                None,
+                self.nodes,
+                self.robot,
+                changes=self._changes(visited),
+                index=self.index,
+                last_status=self.last_status,
             )
-            for observer in self.observers:
+            for observer in observers:
                 observer(snapshot)
         return self.root.status
+
+    def _changes(self, visited: list[py_trees.behaviour.Behaviour]) -> list[tuple[int, Status]]:
+        """(number, status) of the nodes whose status changed since the last tick (the ticked
+        nodes, and those a composite stopped: reset to INVALID without being ticked), and of
+        the ticked nodes that ended in this tick (a node run again counts each time)."""
+        shown, number = self._shown, self.index.number
+        changes = []
+        running = Status.RUNNING
+        for node in visited:
+            status = node.status
+            if status is not running or shown.get(node) is not status:
+                shown[node] = status
+                changes.append((number[node], status))
+        stopped = self._stopped
+        if stopped:
+            for node in stopped:  # a ticked node was handled above: shown is up to date
+                status = node.status
+                if shown.get(node, Status.INVALID) is not status:
+                    shown[node] = status
+                    changes.append((number[node], status))
+            stopped.clear()
+        return changes
+
+    def changes_since_tick(self) -> list[tuple[int, Status]]:
+        """Status changes since the last tick (e.g. the nodes halt() stopped)."""
+        return self._changes([])
 
     def failure_reason(self) -> str:
         leaf = self.last_failed_leaf
@@ -278,24 +407,15 @@ class MissionRun:
         """
         if self.context is not None:
             raise RuntimeError("MissionRun.start: the run has already started")
-        telemetry = None
-        if self.recording:
-            from arborist.view import run_files
-
-            files = run_files(self.report_path)
-            # An earlier run's recordings at this path must not sit beside this run's report
-            # (e.g. when connecting fails before anything is recorded).
-            files.telemetry.unlink(missing_ok=True)
-            files.tree.unlink(missing_ok=True)
-            if self.owns_robot and self._connect is None:
-                telemetry = files.telemetry
-                telemetry.parent.mkdir(parents=True, exist_ok=True)
+        recorder = self._add_recorder()
         if self.robot is None:
-            self.robot = self._open_robot(telemetry)
+            self.robot = self._open_robot(None)
         robot = self.robot
         self.report.clock = robot.now
         self.start_s = float(robot.now())
         self.report.start_s = self.start_s
+        if recorder is not None:
+            recorder.attach(robot)
         self._add_view_observers()
         context = self.context = Context(
             mission=self.mission,
@@ -313,6 +433,9 @@ class MissionRun:
         if context.view is not None and world is not None:
             context.view.follow_world(world)
         self.runner = Runner(self.mission, context, self.observers)
+        if recorder is not None:
+            recorder.follow_runner(self.runner)
+            self.runner.last_status = recorder.last_status
         self.runner.seed_blackboard()
         self.runner.root.setup_with_descendants()
 
@@ -330,24 +453,62 @@ class MissionRun:
             **self._device_options,
         )
 
-    def _add_view_observers(self) -> None:
-        """The tree recorder and, if asked, the live view (arborist.view.run_observers); left
-        out when the caller passed its own TreeRecorder (a LiveView of its own is reused)."""
+    def _recorder(self) -> Any:
+        """The run's RunRecorder among the observers, or None."""
         if not self.recording:
-            return
-        from arborist.view import LiveView, TreeRecorder, run_observers
+            return None
+        from arborist.recording.recorder import RunRecorder
 
-        if any(isinstance(o, TreeRecorder) for o in self.observers):
+        return next((o for o in self.observers if isinstance(o, RunRecorder)), None)
+
+    def _add_recorder(self) -> Any:
+        """With record (or view): the one recording <report>.mcap, made before connecting so a
+        failed connect still leaves the inputs and the report in it; an earlier run's files at
+        this path are removed first. A RunRecorder the caller passed is used instead. A
+        live-plot server among the observers (arborist.recording.live) receives every message."""
+        if not self.recording:
+            return None
+        recorder = self._recorder()
+        if recorder is None:
+            from arborist.recording.files import run_files
+            from arborist.recording.recorder import RunRecorder
+
+            files = run_files(self.report_path)
+            for old in (files.recording, files.telemetry, files.tree):
+                old.unlink(missing_ok=True)
+            tee = next((o for o in self.observers if getattr(o, "is_tee", False)), None)
+            recorder = RunRecorder(
+                files.recording, tee=tee, batch_s=None if tee is None else tee.batch_s
+            )
+            self.observers.insert(0, recorder)
+        recorder.report = self.report
+        self.report.listeners.append(recorder.object_event)
+        recorder.write_inputs(self.mission, device=self.device, seed=self.seed)
+        return recorder
+
+    def _add_view_observers(self) -> None:
+        """If asked, the live view (arborist.view.run_observers, which also prints its URL); a
+        LiveView the caller passed among the observers is used instead."""
+        if not self.view:
             return
-        has_view = any(isinstance(o, LiveView) for o in self.observers)
-        self.observers += run_observers(
-            self.mission.robot, self.report_path, view=self.view and not has_view
-        )
+        from arborist.view import LiveView, run_observers
+
+        if any(isinstance(o, LiveView) for o in self.observers):
+            return
+        self.observers += run_observers(self.mission.robot, self.report_path, view=True)
 
     def _live_view(self) -> Any:
+        """What skills publish to (`context.view`): the recorder and the live view together,
+        either one alone, or None."""
         from arborist.view import live_view_of
 
-        return live_view_of(self.observers)
+        live = live_view_of(self.observers)
+        recorder = self._recorder()
+        if recorder is None:
+            return live
+        from arborist.recording.recorder import ViewFanout
+
+        return ViewFanout(recorder, live)
 
     # ---------------------------------------------------------------- ticking
     def tick(self) -> Status:

@@ -56,8 +56,9 @@ def render_tree(root: py_trees.behaviour.Behaviour, statuses: dict[Any, Status])
 class TerminalView:
     """Tick observer for the terminal. live=None picks the rich view when `stream` is a TTY.
 
-    Line mode prints one line per node that finishes (SUCCESS/FAILURE):
-    `   1.240 s  SUCCESS  wait 'Grasp'`.
+    Line mode prints one line per node that finishes (SUCCESS/FAILURE), each time it does:
+    `   1.240 s  SUCCESS  wait 'Grasp'`; it reads only the tick's changes, so its cost follows
+    what happened, not the tree's size.
     """
 
     def __init__(self, stream: TextIO | None = None, live: bool | None = None, refresh_s=0.1):
@@ -88,17 +89,25 @@ class TerminalView:
         self._live.update(tree, refresh=True)
 
     def _lines(self, snapshot: TickSnapshot) -> None:
-        for node_id, status in snapshot.statuses.items():
-            before = self._last.get(node_id)
-            if status != before and status in (Status.SUCCESS, Status.FAILURE):
-                node = snapshot.nodes[node_id]
+        changes = snapshot.changes
+        if changes is None:  # a snapshot from elsewhere: compare every node
+            changes = self._diff(snapshot)
+            nodes = [snapshot.nodes[key] for key, _ in changes]
+        else:
+            nodes = [snapshot.index.nodes[number] for number, _ in changes]
+        for node, (_, status) in zip(nodes, changes, strict=True):
+            if status is Status.SUCCESS or status is Status.FAILURE:
                 kind = getattr(node, "arborist_type", type(node).__name__)
                 note = f"  {node.feedback_message}" if node.feedback_message else ""
                 print(
                     f"{snapshot.time_s:9.3f} s  {status.name:<7}  {kind} '{node.name}'{note}",
                     file=self.stream,
                 )
+
+    def _diff(self, snapshot: TickSnapshot) -> list[tuple[Any, Status]]:
+        changed = [(key, s) for key, s in snapshot.statuses.items() if self._last.get(key) != s]
         self._last = dict(snapshot.statuses)
+        return changed
 
     def close(self) -> None:
         """Stop the live display (the last frame stays on screen)."""

@@ -1,8 +1,10 @@
-"""Replaying a recorded run in the live scene: telemetry (the arm) plus tree snapshots (the panel).
+"""Replaying a recorded run in the live scene: the arm, the tree panel and the world's objects.
 
-`load_recording` reads the drivers' telemetry CSV and the tree JSON-lines file written by
-`TreeRecorder` (either may be missing, not both); `play` walks the recording in frames at a
-chosen speed, publishing the arm pose and node statuses of each moment to a `LiveView`.
+`load_recording` reads a run's MCAP recording (<run>.mcap, arborist.recording), or a run of the
+older format (the drivers' telemetry CSV and the tree JSON-lines file; either may be missing,
+not both); `play` walks the recording in frames at a chosen speed, publishing the arm pose,
+node statuses and object poses of each moment to a `LiveView`. A recording of the MCAP format
+carries the world's table, bins and objects, so replay draws them without the world file.
 """
 
 from __future__ import annotations
@@ -18,7 +20,8 @@ from typing import Any
 import numpy as np
 
 from arborist.view.recorder import FORMAT_VERSION, run_files
-from arborist.view.tree_panel import STATUS_LETTERS, TreeLayout, TreeLayoutError
+from arborist.view.tree_panel import STATUS_LETTERS, TreeLayout, TreeLayoutError, TreeRow
+from arborist.view.world_state import BinState, ObjectState, TableState
 
 _LETTER_STATUS = {letter: status for status, letter in STATUS_LETTERS.items()}
 
@@ -48,13 +51,30 @@ class TreeLog:
 
 
 @dataclass(frozen=True)
+class RecordedWorld:
+    """The world as recorded: table and bins, and every object's state at each change."""
+
+    table: TableState | None
+    bins: tuple[BinState, ...]
+    time_s: np.ndarray
+    objects: tuple[tuple[ObjectState, ...], ...]
+
+
+@dataclass(frozen=True)
 class Recording:
-    """A run to replay: arm samples (time_s, q_rad (n, 3), gripper 0..1) and the tree log."""
+    """A run to replay: arm samples (time_s, q_rad (n, 3), gripper 0..1), the tree log and,
+    from an MCAP recording, the world."""
 
     robot_time_s: np.ndarray
     q_rad: np.ndarray
     gripper: np.ndarray
     tree: TreeLog | None
+    world: RecordedWorld | None = None
+
+    @property
+    def empty(self) -> bool:
+        """Nothing to play: no arm sample and no tree tick."""
+        return not len(self.robot_time_s) and (self.tree is None or not len(self.tree.time_s))
 
     @property
     def start_s(self) -> float:
@@ -178,10 +198,105 @@ def load_recording(
     telemetry: str | Path | None = None,
     tree: str | Path | None = None,
 ) -> Recording:
-    """A run's recording from its report path or stem, or from explicit telemetry / tree files.
+    """A run's recording from its report path, .mcap path or stem, or from explicit telemetry /
+    tree files of the older format.
 
-    Missing files named by the run stem are skipped; at least one of the two must exist.
+    The run's <run>.mcap is read when it exists; otherwise the older files named by the run
+    stem (missing ones are skipped; at least one of the two must exist).
     """
+    if run is not None and telemetry is None and tree is None:
+        from arborist.recording.reader import RecordingError, load_run, recording_path
+
+        mcap = recording_path(run)
+        if mcap.is_file() or Path(run).suffix == ".mcap":
+            try:
+                return recording_from_log(load_run(mcap))
+            except RecordingError as error:
+                raise ReplayError(str(error)) from None
+    return _load_legacy(run, telemetry=telemetry, tree=tree)
+
+
+def recording_from_log(log: Any) -> Recording:
+    """A Recording from an arborist.recording RunLog (arm, tree panel, world)."""
+    telemetry = log.telemetry
+    tree = None
+    if log.layout:
+        rows = tuple(
+            TreeRow(str(n.get("index", i)), str(n.get("name", "")), int(n.get("depth", 0)),
+                    str(n.get("class", "Behaviour")))
+            for i, n in enumerate(log.layout)
+        )  # fmt: skip
+        layout = TreeLayout(rows)
+        letters = ["I"] * len(rows)
+        times: list[float] = []
+        status: list[str] = []
+        for event in log.tree_events:
+            letters[event.node] = STATUS_LETTERS[event.status]
+            if times and times[-1] == event.t_s:
+                status[-1] = "".join(letters)
+            else:
+                times.append(event.t_s)
+                status.append("".join(letters))
+        tree = TreeLog(
+            (layout,),
+            np.array(times, dtype=float),
+            np.zeros(len(times), dtype=int),
+            tuple(status),
+            None,
+            None,
+        )
+    return Recording(
+        np.asarray(telemetry.time_s, float),
+        np.asarray(telemetry.q_rad, float),
+        np.asarray(telemetry.gripper_opening, float),
+        tree,
+        _world_of(log),
+    )
+
+
+def _world_of(log: Any) -> RecordedWorld | None:
+    if log.world_scene is None and not log.world_objects:
+        return None
+    table = bins = None
+    if log.world_scene is not None:
+        try:
+            t = log.world_scene["table"]
+            table = TableState(tuple(t["centre_m"]), tuple(t["size_m"]), float(t["thickness_m"]))
+            bins = tuple(
+                BinState(b["name"], _colour(b["colour"]), float(b["x_m"]), float(b["y_m"]),
+                         tuple(b["size_m"]), float(b["height_m"]))
+                for b in log.world_scene["bins"]
+            )  # fmt: skip
+        except (KeyError, TypeError, ValueError) as error:
+            raise ReplayError(f"{log.path}: /world/scene: bad table or bin ({error})") from None
+    state: dict[str, ObjectState] = {}
+    times, frames = [], []
+    for t, objects in log.world_objects:
+        for o in objects:
+            try:
+                x, y, z = (float(v) for v in o["position_m"])
+                state[str(o["id"])] = ObjectState(
+                    str(o["id"]), _colour(o.get("colour", "white")), x, y,
+                    float(o.get("size_m", 0.03)), float(o.get("height_m", 0.03)),
+                    str(o.get("shape", "cube")), z, bool(o["held"]),
+                )  # fmt: skip
+            except (KeyError, TypeError, ValueError) as error:
+                raise ReplayError(f"{log.path}: /world/objects at {t} s: {error}") from None
+        times.append(t)
+        frames.append(tuple(state.values()))
+    return RecordedWorld(table, bins or (), np.array(times, dtype=float), tuple(frames))
+
+
+def _colour(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _load_legacy(
+    run: str | Path | None,
+    *,
+    telemetry: str | Path | None,
+    tree: str | Path | None,
+) -> Recording:
     files = run_files(run) if run is not None else None
     telemetry_path = Path(telemetry) if telemetry else (files.telemetry if files else None)
     tree_path = Path(tree) if tree else (files.tree if files else None)
@@ -198,9 +313,9 @@ def load_recording(
         except (TelemetryError, FileNotFoundError, OSError) as error:
             raise ReplayError(str(error)) from None
     if samples is None and log is None:
-        looked = ", ".join(str(p) for p in (telemetry_path, tree_path) if p is not None)
+        looked = [p for p in (files.recording if files else None, telemetry_path, tree_path) if p]
         raise ReplayError(
-            f"nothing to replay: no telemetry or tree log found (looked for {looked})"
+            f"nothing to replay: no recording found (looked for {', '.join(map(str, looked))})"
         )
     if samples is not None and len(samples):
         return Recording(
@@ -247,9 +362,14 @@ def play(
     if last < first:
         raise ValueError(f"end {last} s is before start {first} s")
     period = 1.0 / frame_rate_hz
+    world = recording.world
+    if world is not None:
+        if world.table is not None:
+            view.publish_table(world.table)
+        view.publish_bins(world.bins)
     wall0 = clock()
     frames = 0
-    robot_index = tick_index = -1
+    robot_index = tick_index = world_index = -1
     layout_shown = None
     while True:
         now_s = min(last, first + (clock() - wall0) * speed)
@@ -270,6 +390,12 @@ def play(
                     layout_shown = layout
                 view.publish_tree(statuses)
                 tick_index = k
+                changed = True
+        if world is not None and len(world.time_s):
+            w = max(0, int(np.searchsorted(world.time_s, now_s, side="right")) - 1)
+            if w != world_index:
+                view.publish_objects(world.objects[w])
+                world_index = w
                 changed = True
         frames += changed
         if now_s >= last:

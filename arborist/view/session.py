@@ -1,11 +1,11 @@
-"""What `arborist run` adds for the view: the tree recorder and, unless --no-view, the live view.
+"""What `arborist run` adds for the view: unless --no-view, the live view.
 
     observers = [terminal_view, *run_observers(mission.robot, report_path, view=args.view)]
-    ...connect(device, ..., telemetry=run_files(report_path).telemetry)...
-    live = live_view_of(observers)            # the LiveView or None, e.g. for context.view
+    live = live_view_of(observers)            # the LiveView or None
     if live and world: live.follow_world(world)
 
-Both are tick observers with close(); the run closes them at its end.
+A LiveView is a tick observer with close(); the run closes it at its end. The recording
+(arborist.recording.RunRecorder) is made by MissionRun itself.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from arborist.robot import RobotDescription
 from arborist.view.arm_model import ArmModelError
 from arborist.view.backend import ViewError
 from arborist.view.publisher import LiveView
-from arborist.view.recorder import TreeRecorder, run_files
 
 
 def run_observers(
@@ -29,13 +28,13 @@ def run_observers(
     view: bool = True,
     out: TextIO | None = None,
 ) -> list[Callable[[Any], None]]:
-    """The tree recorder (<run>.tree.jsonl beside the report) and, if view, a started LiveView.
+    """A started LiveView, if view (else nothing). `report_path` is where the run records.
 
     The view's URL is printed to `out` (default stdout). A view that cannot start (meshcat fails,
     or a bad `mesh:` entry in the description) is reported on stderr and left out: the run goes
     on without it.
     """
-    observers: list[Callable[[Any], None]] = [TreeRecorder(run_files(report_path).tree)]
+    observers: list[Callable[[Any], None]] = []
     if view:
         live = LiveView(description)
         try:

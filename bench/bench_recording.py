@@ -1,0 +1,180 @@
+"""Cost of recording a run, and of the tick observers as the tree grows.
+
+    python bench/bench_recording.py [--rounds N] [--short]
+
+1. The sort mission on the simulator (fast mode), run to its end through MissionRun, without
+   a recording and with one (the MCAP file beside the report, as `arborist run` does), in
+   alternating order, `rounds` times each. Printed: the median wall time of each side and the
+   ratio recorded / unrecorded (target <= 1.15), with an A/A control (unrecorded against
+   unrecorded) as the noise floor.
+2. Observer time per tick on synthetic trees of 10, 1 000 and 10 000 nodes (a sequence of
+   leaves, one of which runs at a time, as a mission's tree does): the terminal view (line
+   mode), the recorder and both together, measured around the observer calls only (target
+   <= 1 ms per tick at 10 000 nodes).
+
+--short: 1 round and the smaller trees only, for the suite's smoke run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import py_trees
+
+from arborist.mission import MissionRun, default_registry, validate_mission
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGET_RATIO = 1.15
+TARGET_OBSERVER_MS = 1.0
+
+
+def sort_run(mission, record: bool, folder: Path, seed: int = 0) -> float:
+    """Wall time (s) of one whole sort run, recorded or not."""
+    start = time.perf_counter()
+    with MissionRun(
+        mission, device="sim", seed=seed, record=record, report_path=folder / f"sort-{seed}.json"
+    ) as run:
+        run.start()
+        outcome, reason = run.loop()
+        result = run.finish(outcome, reason)
+    elapsed = time.perf_counter() - start
+    if result.outcome != "success":
+        sys.exit(f"the sort mission ended '{result.outcome}': {result.reason}")
+    return elapsed
+
+
+def bench_runs(rounds: int) -> dict[str, float]:
+    mission, issues = validate_mission(ROOT / "missions/sort.yaml", default_registry())
+    if issues:
+        sys.exit("\n".join(str(issue) for issue in issues))
+    off, on, ctl = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        sort_run(mission, True, folder)  # warm up: imports, caches
+        for k in range(rounds):
+            order = ("off", "on", "ctl")[k % 3 :] + ("off", "on", "ctl")[: k % 3]
+            for side in order:
+                spent = sort_run(mission, side == "on", folder)
+                {"off": off, "on": on, "ctl": ctl}[side].append(spent)
+        size = (folder / "sort-0.mcap").stat().st_size
+    ratios = [b / a for a, b in zip(off, on, strict=True)]
+    noise = [b / a for a, b in zip(off, ctl, strict=True)]
+    return {
+        "off": statistics.median(off),
+        "on": statistics.median(on),
+        "ratio": statistics.median(ratios),
+        "noise": statistics.median(noise),
+        "bytes": size,
+    }
+
+
+class _Leaf(py_trees.behaviour.Behaviour):
+    """A leaf that runs for `ticks` ticks, then succeeds."""
+
+    def __init__(self, name: str, ticks: int):
+        super().__init__(name)
+        self.ticks = ticks
+        self.left = ticks
+
+    def initialise(self) -> None:
+        self.left = self.ticks
+
+    def update(self) -> py_trees.common.Status:
+        self.left -= 1
+        return py_trees.common.Status.SUCCESS if self.left <= 0 else py_trees.common.Status.RUNNING
+
+
+def synthetic_tree(nodes: int) -> py_trees.behaviour.Behaviour:
+    """About `nodes` nodes: a memory sequence of sequences of 9 leaves, under a repeat."""
+    groups = []
+    for g in range(max(1, nodes // 10)):
+        leaves = [_Leaf(f"leaf {g}.{k}", 3) for k in range(9)]
+        groups.append(py_trees.composites.Sequence(f"group {g}", memory=True, children=leaves))
+    return py_trees.decorators.Repeat(
+        "forever", py_trees.composites.Sequence("all", memory=True, children=groups), -1
+    )
+
+
+class _Clock:
+    """Stands in for a robot: its clock only (observers read time from the snapshot)."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+        self.telemetry = None
+
+    def now(self) -> float:
+        return self.t
+
+
+def observer_cost(nodes: int, which: str, ticks: int) -> float:
+    """Mean observer time per tick (ms) over `ticks` ticks of a synthetic tree."""
+    from arborist.mission.run import Runner
+    from arborist.mission.terminal import TerminalView
+    from arborist.recording.recorder import RunRecorder
+
+    root = synthetic_tree(nodes)
+    root.setup_with_descendants()
+    with tempfile.TemporaryDirectory() as tmp:
+        observers = []
+        recorder = None
+        if which in ("terminal", "both"):
+            observers.append(TerminalView(io.StringIO(), live=False))
+        if which in ("recorder", "both"):
+            recorder = RunRecorder(Path(tmp) / "r.mcap")
+            observers.append(recorder)
+        spent = [0.0]
+
+        def timed(snapshot) -> None:
+            start = time.perf_counter()
+            for observer in observers:
+                observer(snapshot)
+            spent[0] += time.perf_counter() - start
+
+        context = type("Context", (), {"robot": _Clock(), "tick_hooks": []})()
+        runner = Runner.of_tree(root, context, [timed])
+        if recorder is not None:
+            recorder.follow_runner(runner)
+        clock = runner.robot
+        for _ in range(ticks):
+            clock.t += 0.01
+            runner.tick()
+        if recorder is not None:
+            recorder.close()
+    return 1e3 * spent[0] / ticks
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=7, help="recorded/unrecorded pairs")
+    parser.add_argument("--short", action="store_true", help="a quick smoke run")
+    args = parser.parse_args(argv)
+    rounds = 1 if args.short else args.rounds
+    print(f"1. the sort mission on 'sim', unrecorded vs recorded ({rounds} rounds, interleaved)")
+    r = bench_runs(rounds)
+    verdict = "OK" if r["ratio"] <= TARGET_RATIO else "MISSED"
+    print(f"  unrecorded: {r['off']:.3f} s wall (median)")
+    print(f"  recorded:   {r['on']:.3f} s wall (median), MCAP file {r['bytes'] / 1024:.0f} KiB")
+    print(
+        f"  ratio recorded / unrecorded: {r['ratio']:.3f} (median of pairs; target <= "
+        f"{TARGET_RATIO})  {verdict}"
+    )
+    print(f"  A/A control, unrecorded / unrecorded: {r['noise']:.3f} (the noise floor)")
+    print("2. observer time per tick (ms), synthetic trees")
+    sizes = (10, 1000) if args.short else (10, 1000, 10000)
+    ticks = 200 if args.short else 2000
+    for nodes in sizes:
+        figures = {w: observer_cost(nodes, w, ticks) for w in ("terminal", "recorder", "both")}
+        line = "  ".join(f"{w} {ms * 1e3:8.1f} µs" for w, ms in figures.items())
+        verdict = "OK" if figures["both"] <= TARGET_OBSERVER_MS else "MISSED"
+        print(f"  {nodes:6d} nodes: {line}   (target <= {TARGET_OBSERVER_MS:g} ms)  {verdict}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
