@@ -47,6 +47,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_false",
         help=f"no live meshcat view (also when {NO_VIEW_ENV} is set to anything but 0)",
     )
+    run.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="serve live plots (the recording's channels) over the Foxglove WebSocket protocol",
+    )
+    run.add_argument(
+        "--foxglove-port",
+        type=_port,
+        default=8765,
+        metavar="N",
+        help="port of the live-plot server on 127.0.0.1 (default 8765; 0 picks a free one)",
+    )
     run.set_defaults(handler=_run, realtime=False)
 
     validate = subparsers.add_parser("validate", help="check a mission; list every error")
@@ -66,6 +78,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     schema = subparsers.add_parser("schema", help="print the JSON Schema of mission files")
     schema.add_argument("--mission", type=Path, help="also load this mission's plugin folders")
     schema.set_defaults(handler=_schema)
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"a port is 0..65535, got {port}")
+    return port
+
+
+def _live_plots(port: int) -> list:
+    """The Foxglove live-plot server as a run observer (its URL printed), or nothing."""
+    from arborist.recording.live import LiveServer, LiveServerError
+
+    try:
+        server = LiveServer(port=port)
+    except LiveServerError as error:
+        print(f"arborist: no live plots: {error}", file=sys.stderr)
+        return []
+    print(f"live plots: {server.url} (in Foxglove: Open connection, Foxglove WebSocket)")
+    return [server]
 
 
 def _warn_problems(registry) -> None:
@@ -106,6 +141,7 @@ def _run(args: argparse.Namespace) -> int:
     registry = default_registry()
     _warn_problems(registry)
     terminal = TerminalView()
+    plots = _live_plots(args.foxglove_port) if args.foxglove else []
     result = run_mission(
         args.mission,
         device=args.device,
@@ -113,7 +149,7 @@ def _run(args: argparse.Namespace) -> int:
         seed=args.seed,
         realtime=args.realtime,
         report_path=args.report,
-        observers=[terminal],
+        observers=[terminal, *plots],
         view=view_wanted(args.view),
         record=True,
         registry=registry,
