@@ -1,6 +1,6 @@
-"""Tree tick overhead of the sort mission on the mock device (target <= 50 µs per tick).
+"""Tree tick overhead of the sort mission against plain py_trees on the same tree.
 
-    python bench/bench_tick.py [MISSION] [--runs N] [--device mock|sim]
+    python bench/bench_tick.py [MISSION] [--runs N] [--device mock|sim] [--short]
 
 Runs the whole mission (default missions/sort.yaml) through the engine's public run API,
 MissionRun, as `arborist run` does, and times every tick. A tick's time splits into:
@@ -11,6 +11,12 @@ MissionRun, as `arborist run` does, and times every tick. A tick's time splits i
   status bookkeeping, blackboard access through ports, the runner's per-node counts).
 The target applies to the overhead; the whole tick is printed beside it, with its median and
 p95, so a slow skill shows up as what it is.
+
+The baseline is plain py_trees on the same built tree: ticks alternate between the engine
+(`MissionRun.tick()`) and a bare `for _ in root.tick(): pass` (the world's hooks run untimed
+before it), so both sides meet the same nodes in the same states and the same machine load.
+Its overhead is the bare tick less the node work. Targets: engine overhead <= 50 µs per tick
+(mean) and <= 1.3x plain py_trees' (medians). --short: one run, for the suite's smoke run.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from arborist.mission import MissionRun, default_registry, validate_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_US = 50.0
+TARGET_RATIO = 1.3
 
 
 class Stopwatch:
@@ -61,22 +68,42 @@ def bench(mission_path: Path, runs: int, device: str) -> dict[str, list[float]]:
     mission, issues = validate_mission(mission_path, default_registry())
     if issues:
         sys.exit("\n".join(str(issue) for issue in issues))
-    samples: dict[str, list[float]] = {"tick": [], "nodes": [], "hooks": [], "overhead": []}
+    samples: dict[str, list[float]] = {
+        "tick": [],
+        "nodes": [],
+        "hooks": [],
+        "overhead": [],
+        "plain": [],
+    }
     clock = time.perf_counter
     for seed in range(runs):
         with MissionRun(mission, device=device, seed=seed) as run:
             run.start()
             nodes, hooks = Stopwatch(), Stopwatch()
             instrument(run, nodes, hooks)
+            root = run.runner.root
+            plain = False
             while True:
                 nodes.spent_s = hooks.spent_s = 0.0
-                start = clock()
-                status = run.tick()
-                total = clock() - start
-                samples["tick"].append(total)
-                samples["nodes"].append(nodes.spent_s)
-                samples["hooks"].append(hooks.spent_s)
-                samples["overhead"].append(total - nodes.spent_s - hooks.spent_s)
+                if plain:  # the baseline: py_trees alone on the same tree
+                    for hook in run.context.tick_hooks:
+                        hook()
+                    nodes.spent_s = 0.0
+                    start = clock()
+                    for _ in root.tick():
+                        pass
+                    total = clock() - start
+                    samples["plain"].append(total - nodes.spent_s)
+                    status = root.status
+                else:
+                    start = clock()
+                    status = run.tick()
+                    total = clock() - start
+                    samples["tick"].append(total)
+                    samples["nodes"].append(nodes.spent_s)
+                    samples["hooks"].append(hooks.spent_s)
+                    samples["overhead"].append(total - nodes.spent_s - hooks.spent_s)
+                plain = not plain
                 ended = run.verdict(status)
                 if ended is not None:
                     result = run.finish(*ended)
@@ -101,7 +128,10 @@ def main() -> None:
     parser.add_argument("mission", nargs="?", type=Path, default=ROOT / "missions/sort.yaml")
     parser.add_argument("--runs", type=int, default=5, help="whole missions, seeds 0..N-1")
     parser.add_argument("--device", default="mock", choices=("mock", "sim"))
+    parser.add_argument("--short", action="store_true", help="one run (smoke test)")
     args = parser.parse_args()
+    if args.short:
+        args.runs = 1
     samples = bench(args.mission, args.runs, args.device)
     print(
         f"mission: {args.mission} on '{args.device}', {args.runs} runs, "
@@ -111,11 +141,23 @@ def main() -> None:
     print(f"  node work (leaves) {_figures(samples['nodes'])}")
     print(f"  tick hooks (world) {_figures(samples['hooks'])}")
     print(f"  engine overhead    {_figures(samples['overhead'])}")
+    print("plain py_trees, same tree and ticks (overhead: tick less node work, interleaved)")
+    print(f"  py_trees overhead  {_figures(samples['plain'])}")
     mean_us = statistics.fmean(samples["overhead"]) * 1e6
     verdict = "meets" if mean_us <= TARGET_US else "MISSES"
     print(
         f"target <= {TARGET_US:.0f} µs engine overhead per tick (mean): {verdict} "
         f"({mean_us:.1f} µs)"
+    )
+    engine_us = statistics.median(samples["overhead"]) * 1e6
+    plain_us = statistics.median(samples["plain"]) * 1e6
+    ratio = engine_us / plain_us
+    mean_ratio = mean_us / (statistics.fmean(samples["plain"]) * 1e6)
+    verdict = "meets" if ratio <= TARGET_RATIO else "MISSES"
+    print(
+        f"target engine / plain py_trees <= {TARGET_RATIO} (medians: a loaded machine's "
+        f"preemptions swing the means): {verdict} ({engine_us:.1f} µs / {plain_us:.1f} µs = "
+        f"{ratio:.2f}x; means {mean_ratio:.2f}x)"
     )
 
 

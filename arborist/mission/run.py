@@ -150,6 +150,10 @@ def default_report_path(mission_path: str | Path, seed: int) -> Path:
     return Path("runs") / f"{Path(mission_path).stem}-{seed}.json"
 
 
+STATUS_ORDER = (Status.RUNNING, Status.SUCCESS, Status.FAILURE, Status.INVALID)
+_SLOT = {id(status): i for i, status in enumerate(STATUS_ORDER)}
+
+
 def _watch_stops(node: py_trees.behaviour.Behaviour, stopped: list) -> None:
     """Note `node` in `stopped` whenever it is stopped: the one way a node's status changes
     (to INVALID, by a composite or decorator above it) without py_trees' tick visiting it."""
@@ -199,11 +203,14 @@ class Runner:
 
     def _take_tree(self, root: py_trees.behaviour.Behaviour) -> None:
         self.root = root
-        self.counts: dict[Any, dict[Status, int]] = {}
+        # Visits per node and status: a list of 4 counts (STATUS_ORDER) per node, found by the
+        # node itself and the status's identity, so counting never hashes a UUID or an Enum.
+        self._tally: dict[py_trees.behaviour.Behaviour, list[int]] = {}
         self.nodes = {node.id: node for node in self.root.iterate()}
         self.last_failed_leaf: py_trees.behaviour.Behaviour | None = None
         self.ticks = 0
         self.index = TreeIndex(self.root)
+        self._tally.update((node, [0, 0, 0, 0]) for node in self.index.nodes)
         #: the newest robot state without an exchange (the recording's telemetry hook), or None
         self.last_status: Callable[[], Any] | None = None
         self._shown: dict[py_trees.behaviour.Behaviour, Status] = {}
@@ -219,22 +226,28 @@ class Runner:
             client.register_key(key=key, access=Access.WRITE)
             client.set(key, value)
 
+    @property
+    def counts(self) -> dict[Any, dict[Status, int]]:
+        """Ticks per node id and status so far ({node.id: {Status: n}}, visited nodes only)."""
+        return {
+            node.id: {STATUS_ORDER[i]: n for i, n in enumerate(tally) if n}
+            for node, tally in self._tally.items()
+            if any(tally)
+        }
+
     def tick(self) -> Status:
-        counts = self.counts
         for hook in self.context.tick_hooks:
             hook()
+        tally, slot, failure = self._tally, _SLOT, Status.FAILURE
         observers = self.observers
-        visited = [] if observers else None
+        visited: list[py_trees.behaviour.Behaviour] = []
+        add = visited.append
         for node in self.root.tick():
             status = node.status
-            per_node = counts.get(node.id)
-            if per_node is None:
-                per_node = counts[node.id] = {}
-            per_node[status] = per_node.get(status, 0) + 1
-            if status is Status.FAILURE and not node.children:
+            tally[node][slot[id(status)]] += 1
+            if status is failure and not node.children:
                 self.last_failed_leaf = node
-            if visited is not None:
-                visited.append(node)
+            add(node)
         self.ticks += 1
         if observers:
             snapshot = TickSnapshot(
@@ -293,13 +306,13 @@ class Runner:
     def status_counts(self) -> list[dict[str, Any]]:
         rows = []
         for node in self.root.iterate():
-            counts = self.counts.get(node.id, {})
+            counts = self._tally.get(node, ())
             rows.append(
                 {
                     "name": node.name,
                     "type": getattr(node, "arborist_type", type(node).__name__),
                     "where": getattr(node, "arborist_mark", ""),
-                    "ticks": {status.name: n for status, n in counts.items()},
+                    "ticks": {STATUS_ORDER[i].name: n for i, n in enumerate(counts) if n},
                 }
             )
         return rows
