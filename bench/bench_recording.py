@@ -4,13 +4,13 @@
 
 1. The sort mission on the simulator (fast mode), run to its end through MissionRun, without
    a recording and with one (the MCAP file beside the report, as `arborist run` does), in
-   alternating order, `rounds` times each. Printed: the median wall time of each side and the
-   ratio recorded / unrecorded (target <= 1.15), with an A/A control (unrecorded against
-   unrecorded) as the noise floor.
+   rotating order with an A/A control (unrecorded again: the noise floor), `rounds` times
+   each. Printed: the median wall time of each side, the median of the paired ratios recorded
+   / unrecorded (target <= 1.15), and the same for the process's CPU time.
 2. Observer time per tick on synthetic trees of 10, 1 000 and 10 000 nodes (a sequence of
    leaves, one of which runs at a time, as a mission's tree does): the terminal view (line
-   mode), the recorder and both together, measured around the observer calls only (target
-   <= 1 ms per tick at 10 000 nodes).
+   mode), the recorder and both together: what they add to the Runner's tick, change
+   detection and snapshot included (target <= 1 ms per tick at 10 000 nodes).
 
 --short: 1 round and the smaller trees only, for the suite's smoke run.
 """
@@ -34,19 +34,19 @@ TARGET_RATIO = 1.15
 TARGET_OBSERVER_MS = 1.0
 
 
-def sort_run(mission, record: bool, folder: Path, seed: int = 0) -> float:
-    """Wall time (s) of one whole sort run, recorded or not."""
-    start = time.perf_counter()
+def sort_run(mission, record: bool, folder: Path, seed: int = 0) -> tuple[float, float]:
+    """Wall and CPU time (s) of one whole sort run, recorded or not."""
+    start, cpu = time.perf_counter(), time.process_time()
     with MissionRun(
         mission, device="sim", seed=seed, record=record, report_path=folder / f"sort-{seed}.json"
     ) as run:
         run.start()
         outcome, reason = run.loop()
         result = run.finish(outcome, reason)
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
     if result.outcome != "success":
         sys.exit(f"the sort mission ended '{result.outcome}': {result.reason}")
-    return elapsed
+    return elapsed, cpu
 
 
 def bench_runs(rounds: int) -> dict[str, float]:
@@ -54,18 +54,24 @@ def bench_runs(rounds: int) -> dict[str, float]:
     if issues:
         sys.exit("\n".join(str(issue) for issue in issues))
     off, on, ctl = [], [], []
+    cpu: dict[str, list[float]] = {"off": [], "on": [], "ctl": []}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         sort_run(mission, True, folder)  # warm up: imports, caches
         for k in range(rounds):
             order = ("off", "on", "ctl")[k % 3 :] + ("off", "on", "ctl")[: k % 3]
             for side in order:
-                spent = sort_run(mission, side == "on", folder)
+                spent, used = sort_run(mission, side == "on", folder)
                 {"off": off, "on": on, "ctl": ctl}[side].append(spent)
+                cpu[side].append(used)
         size = (folder / "sort-0.mcap").stat().st_size
     ratios = [b / a for a, b in zip(off, on, strict=True)]
     noise = [b / a for a, b in zip(off, ctl, strict=True)]
+    cpu_ratios = [b / a for a, b in zip(cpu["off"], cpu["on"], strict=True)]
     return {
+        "cpu_off": statistics.median(cpu["off"]),
+        "cpu_on": statistics.median(cpu["on"]),
+        "cpu_ratio": statistics.median(cpu_ratios),
         "off": statistics.median(off),
         "on": statistics.median(on),
         "ratio": statistics.median(ratios),
@@ -113,40 +119,40 @@ class _Clock:
 
 
 def observer_cost(nodes: int, which: str, ticks: int) -> float:
-    """Mean observer time per tick (ms) over `ticks` ticks of a synthetic tree."""
+    """Mean cost (ms) the observers add to a tick of a synthetic tree: the Runner's tick with
+    them (change detection, snapshot, the observers) less its tick without any, on two copies
+    of the tree ticked alternately."""
     from arborist.mission.run import Runner
     from arborist.mission.terminal import TerminalView
     from arborist.recording.recorder import RunRecorder
 
-    root = synthetic_tree(nodes)
-    root.setup_with_descendants()
     with tempfile.TemporaryDirectory() as tmp:
-        observers = []
+        observers: list = []
         recorder = None
         if which in ("terminal", "both"):
             observers.append(TerminalView(io.StringIO(), live=False))
         if which in ("recorder", "both"):
             recorder = RunRecorder(Path(tmp) / "r.mcap")
             observers.append(recorder)
-        spent = [0.0]
-
-        def timed(snapshot) -> None:
-            start = time.perf_counter()
-            for observer in observers:
-                observer(snapshot)
-            spent[0] += time.perf_counter() - start
-
-        context = type("Context", (), {"robot": _Clock(), "tick_hooks": []})()
-        runner = Runner.of_tree(root, context, [timed])
+        runners = []
+        for side in (observers, []):
+            root = synthetic_tree(nodes)
+            root.setup_with_descendants()
+            context = type("Context", (), {"robot": _Clock(), "tick_hooks": []})()
+            runners.append(Runner.of_tree(root, context, side))
         if recorder is not None:
-            recorder.follow_runner(runner)
-        clock = runner.robot
+            recorder.follow_runner(runners[0])
+        spent = [0.0, 0.0]
+        clock = time.perf_counter
         for _ in range(ticks):
-            clock.t += 0.01
-            runner.tick()
+            for k, runner in enumerate(runners):
+                runner.robot.t += 0.01
+                start = clock()
+                runner.tick()
+                spent[k] += clock() - start
         if recorder is not None:
             recorder.close()
-    return 1e3 * spent[0] / ticks
+    return 1e3 * (spent[0] - spent[1]) / ticks
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -165,7 +171,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{TARGET_RATIO})  {verdict}"
     )
     print(f"  A/A control, unrecorded / unrecorded: {r['noise']:.3f} (the noise floor)")
-    print("2. observer time per tick (ms), synthetic trees")
+    print(
+        f"  CPU time of the process: {r['cpu_off']:.3f} s unrecorded, {r['cpu_on']:.3f} s "
+        f"recorded, ratio {r['cpu_ratio']:.3f} (steadier than wall time on a loaded machine)"
+    )
+    print("2. what the observers add to a tick, synthetic trees")
     sizes = (10, 1000) if args.short else (10, 1000, 10000)
     ticks = 200 if args.short else 2000
     for nodes in sizes:

@@ -131,14 +131,12 @@ def test_plot_has_every_panel_and_none_is_blank(sort_run, tmp_path):
 
 
 def test_the_cli_exports_and_plots_and_refuses_an_empty_recording(sort_run, tmp_path):
-    from arborist.recording.writer import McapLog
-
     run = [sys.executable, "-m", "arborist"]
     out = subprocess.run([*run, "export", str(sort_run.report_path), "--csv", str(tmp_path)],
                          capture_output=True, text=True, timeout=120)  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "telemetry.csv").is_file()
-    McapLog(tmp_path / "empty.mcap").close()
+    _empty_recording(tmp_path / "empty.mcap")
     for command in (["export", "--csv", str(tmp_path / "x")], ["plot"]):
         out = subprocess.run([*run, command[0], str(tmp_path / "empty.mcap"), *command[1:]],
                              capture_output=True, text=True, timeout=120)  # fmt: skip
@@ -228,3 +226,12 @@ def test_old_runs_without_a_recording_are_named_in_the_error(tmp_path):
     with pytest.raises(RecordingError, match="cannot read"):
         load_run(tmp_path / "sort-0.json")
     assert os.path.basename(run_files(tmp_path / "sort-0.json").recording) == "sort-0.mcap"
+
+
+def _empty_recording(path: Path) -> None:
+    """A recording with its inputs and nothing else (a run that never got going)."""
+    from arborist.recording.recorder import RunRecorder
+
+    recorder = RunRecorder(path)
+    recorder.write_inputs(type("M", (), {"name": "m"})(), device="mock", seed=0)
+    recorder.close()

@@ -62,8 +62,9 @@ class Client(threading.Thread):
                     self.received.append((time.monotonic(), json.loads(frame[13:])))
 
 
-def _loop_rate(mission, seconds: float, observers: list, tmp: Path) -> tuple[float, int]:
-    """Ticks per wall second of a real-time sim run over `seconds`, and the ticks run."""
+def _loop_rate(mission, seconds: float, observers: list, tmp: Path, started=None) -> float:
+    """Ticks per wall second of a real-time sim run over `seconds` (`started()` is called
+    once the run started: its recording's channels exist)."""
     with MissionRun(
         mission,
         device="sim",
@@ -73,6 +74,8 @@ def _loop_rate(mission, seconds: float, observers: list, tmp: Path) -> tuple[flo
         observers=observers,
     ) as run:
         run.start()
+        if started is not None:
+            started()
         start = time.monotonic()
         ticks = 0
         while time.monotonic() - start < seconds:
@@ -81,7 +84,7 @@ def _loop_rate(mission, seconds: float, observers: list, tmp: Path) -> tuple[flo
             run.robot.sleep(run.period_s)
         rate = ticks / (time.monotonic() - start)
         run.finish("interrupted", "the test's time is up")
-    return rate, ticks
+    return rate
 
 
 def test_a_live_run_streams_joint_states_without_slowing_the_loop(tmp_path):
@@ -94,14 +97,17 @@ def test_a_live_run_streams_joint_states_without_slowing_the_loop(tmp_path):
     for round_ in range(3):
         for side in ("on", "off") if round_ % 2 == 0 else ("off", "on"):
             if side == "off":
-                without.append(_loop_rate(mission, 1.5, [], tmp_path)[0])
+                without.append(_loop_rate(mission, 1.5, [], tmp_path))
                 continue
             server = LiveServer(port=0)
             client = Client(server.url, "/arm/joint_state")
             client.start()
-            assert client.subscribed.wait(10), client.error
+
+            def subscribed(client: Client = client) -> None:
+                assert client.subscribed.wait(10), client.error
+
             try:
-                rate, _ = _loop_rate(mission, 1.5, [server], tmp_path)
+                rate = _loop_rate(mission, 1.5, [server], tmp_path, subscribed)
             finally:
                 time.sleep(0.2)
                 client.stop.set()

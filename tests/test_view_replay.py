@@ -256,9 +256,12 @@ def test_a_recorded_mission_run_replays(tmp_path):
 
 
 def test_cli_refuses_a_recording_with_nothing_to_play(tmp_path):
-    from arborist.recording.writer import McapLog
+    from arborist.recording.recorder import RunRecorder
 
-    McapLog(tmp_path / "empty.mcap").close()
+    recorder = RunRecorder(tmp_path / "empty.mcap")
+    recorder.write_inputs(type("M", (), {"name": "m"})(), device="mock", seed=0)
+    recorder.close()
+
     result = _cli("empty.mcap", "--no-wait", cwd=tmp_path)
     assert result.returncode == 2
     assert "nothing to play" in result.stderr and "Traceback" not in result.stderr

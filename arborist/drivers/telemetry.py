@@ -81,17 +81,20 @@ class Telemetry:
 
 def samples_table(samples: Sequence[Sample]) -> np.ndarray:
     """Exchanges as one (n, len(COLUMNS)) float array in column order (NaN setpoint if none)."""
-    table = np.empty((len(samples), len(COLUMNS)))
-    nan3 = (math.nan,) * JOINTS
-    for row, (setpoint, status) in zip(table, samples, strict=True):
-        row[0] = status.time_s
-        row[1:4] = nan3 if setpoint is None else setpoint
-        row[4:7] = status.q
-        row[7:10] = status.qd
-        row[10:13] = status.torque
-        row[13] = status.gripper_opening
-        row[14] = status.flags
-    return table
+    nan3 = [math.nan] * JOINTS
+    rows = [
+        [
+            status.time_s,
+            *(nan3 if setpoint is None else setpoint.tolist()),
+            *status.q.tolist(),
+            *status.qd.tolist(),
+            *status.torque.tolist(),
+            status.gripper_opening,
+            status.flags,
+        ]
+        for setpoint, status in samples
+    ]
+    return np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
 
 
 class TelemetryRecorder:
@@ -116,10 +119,9 @@ class TelemetryRecorder:
         self.on_batch = on_batch
         self.batch_rows = int(batch_rows)
         self.rows: list[np.ndarray] = []
-        self.count = 0
         self.last_status: Status | None = None
         self._pending: list[Sample] = []
-        self._lock = threading.Lock()
+        self._flushed = 0
         self._flush_lock = threading.Lock()
         self._file: IO[str] | None = None
         self._writer = None
@@ -130,21 +132,29 @@ class TelemetryRecorder:
 
     def record(self, setpoint_rad: np.ndarray | None, status: Status) -> None:
         """Append one exchange: the setpoint in force (None if none yet) and the state read back."""
-        with self._lock:
-            self._pending.append((setpoint_rad, status))
-            self.last_status = status
-            self.count += 1
-            full = len(self._pending) >= self.batch_rows
-        if full:
+        pending = self._pending
+        pending.append((setpoint_rad, status))
+        self.last_status = status
+        if len(pending) >= self.batch_rows:
             self.flush()
+
+    @property
+    def count(self) -> int:
+        """Exchanges recorded so far."""
+        return self._flushed + len(self._pending)
 
     def flush(self) -> None:
         """Hand the pending exchanges on: to on_batch, memory and the file (flushed)."""
         with self._flush_lock:
-            with self._lock:
-                batch, self._pending = self._pending, []
-            if not batch:
+            pending = self._pending
+            # Lock-free against record() in another thread: list slicing and deleting are
+            # atomic, and what is appended meanwhile lands after index n, for the next batch.
+            n = len(pending)
+            if not n:
                 return
+            batch = pending[:n]
+            del pending[:n]
+            self._flushed += n
             if self.on_batch is not None:
                 self.on_batch(batch)
             if self.keep or self._writer is not None:

@@ -489,10 +489,8 @@ class MissionRun:
             files = run_files(self.report_path)
             for old in (files.recording, files.telemetry, files.tree):
                 old.unlink(missing_ok=True)
-            tee = next((o for o in self.observers if getattr(o, "is_tee", False)), None)
-            recorder = RunRecorder(
-                files.recording, tee=tee, batch_s=None if tee is None else tee.batch_s
-            )
+            live = next((o for o in self.observers if getattr(o, "is_live_plot", False)), None)
+            recorder = RunRecorder(files.recording, live=live)
             self.observers.insert(0, recorder)
         recorder.report = self.report
         self.report.listeners.append(recorder.object_event)

@@ -10,10 +10,10 @@
 
 Per tick it writes only what changed (the snapshot's `changes`); joint states arrive through
 the telemetry hook as references and are encoded in batches every `batch_s` of robot time (no
-exchange of its own). Chunks end every `chunk_s` of robot time, so a killed run leaves a file
-readable up to half a second before it died. The skills' detections, camera and planned paths
-come through the publisher methods (the run's `context.view` hands them on), so a run without a
-live view records them too.
+exchange of its own). The file is written chunk by chunk (arborist.recording.writer), so a
+killed run leaves it readable up to the last chunk, under half a second before it died. The
+skills' detections, camera and planned paths come through the publisher methods (the run's
+`context.view` hands them on), so a run without a live view records them too.
 """
 
 from __future__ import annotations
@@ -28,11 +28,11 @@ import orjson
 
 from arborist.drivers.telemetry import Sample, TelemetryRecorder
 from arborist.recording import channels as ch
-from arborist.recording.writer import McapLog, Tee, time_ns
+from arborist.recording.writer import McapLog, time_ns
 
-CHUNK_S = 0.5
-"""Robot time per chunk (s): what a SIGKILL may lose at most."""
-OBJECTS_EVERY_S = 0.05
+BATCH_S = 0.25
+"""Robot time (s) between encodings of the pending joint states."""
+OBJECTS_EVERY_S = 0.1
 """How often the simulated world's object poses are compared for changes (robot time, s)."""
 
 _NUMPY = orjson.OPT_SERIALIZE_NUMPY
@@ -79,23 +79,18 @@ class _Fork:
 class RunRecorder:
     """Records a run into one MCAP file (see the module doc); a tick observer with close().
 
-    path: the .mcap file (its folder is created). tee: a second destination of every message
-    (arborist.recording.live.LiveServer). batch_s: robot time between encodings of the joint
-    states (default chunk_s; a live server wants them sooner).
+    path: the .mcap file (its folder is created). live: a live-plot server
+    (arborist.recording.live.LiveServer) that receives every message too. batch_s: robot time
+    between encodings of the joint states (default BATCH_S; a live server wants them sooner).
     """
 
-    def __init__(
-        self,
-        path: str | Path,
-        *,
-        tee: Tee | None = None,
-        chunk_s: float = CHUNK_S,
-        batch_s: float | None = None,
-    ):
+    def __init__(self, path: str | Path, *, live: Any = None, batch_s: float | None = None):
         self.path = Path(path)
-        self.log = McapLog(self.path, tee=tee)
-        self.chunk_s = float(chunk_s)
-        self.batch_s = float(batch_s if batch_s is not None else chunk_s)
+        self.live = live
+        self.log = McapLog(self.path, context=None if live is None else live.context)
+        if batch_s is None:
+            batch_s = BATCH_S if live is None else live.batch_s
+        self.batch_s = float(batch_s)
         self.telemetry = TelemetryRecorder(on_batch=self._write_samples, keep=False)
         self._robot: Any = None
         self._previous_hook: Any = None
@@ -107,7 +102,6 @@ class RunRecorder:
         self._poses: dict[str, tuple] = {}
         self._objects_at = -np.inf
         self._batched_at = 0.0
-        self._chunked_at = 0.0
         self._last_t = 0.0
         self.ticks = 0
         #: the run report, written as the last message by close() when none is passed
@@ -194,9 +188,6 @@ class RunRecorder:
         if t - self._batched_at >= self.batch_s:
             self._batched_at = t
             self.telemetry.flush()
-            if t - self._chunked_at >= self.chunk_s:
-                self._chunked_at = t
-                self.log.end_chunk()
 
     def _write_layout(self, index: Any) -> None:
         self._index = index
@@ -253,25 +244,25 @@ class RunRecorder:
             self.log.add(ch.TREE_OBJECT, time_ns(t), orjson.dumps({"t_s": t, "object": current}))
 
     def _record_objects(self, t: float, force: bool = False) -> None:
-        from arborist.view.world_state import object_from
-
+        """The world's objects whose position or grip changed since the last look."""
         self._objects_at = t
         moved = []
+        poses = self._poses
         for i, item in enumerate(self._world.objects):
-            key = (*np.asarray(item.position_m, dtype=float).tolist(), bool(item.held))
+            position = item.position_m.tolist()
+            key = (*position, item.held)
             name = str(getattr(item, "name", i))
-            if force or self._poses.get(name) != key:
-                self._poses[name] = key
-                state = object_from(item, i)
+            if force or poses.get(name) != key:
+                poses[name] = key
                 moved.append(
                     {
-                        "id": state.id,
-                        "colour": state.colour,
-                        "position_m": [state.x_m, state.y_m, state.z_m],
-                        "size_m": state.size_m,
-                        "height_m": state.height_m,
-                        "shape": state.shape,
-                        "held": state.held,
+                        "id": name,
+                        "colour": item.colour,
+                        "position_m": [*position, 0.0, 0.0, 0.0][:3],
+                        "size_m": float(item.size_m),
+                        "height_m": float(item.height_m),
+                        "shape": str(item.shape),
+                        "held": bool(item.held),
                     }
                 )
         if moved:
@@ -279,20 +270,20 @@ class RunRecorder:
 
     def _write_samples(self, batch: list[Sample]) -> None:
         """Encode a batch of exchanges as /arm/joint_state messages (telemetry hook callback)."""
+        dumps = orjson.dumps
         out = []
-        dumps, option = orjson.dumps, _NUMPY
         for setpoint, status in batch:
             t = status.time_s
             message = {
                 "t_s": t,
-                "q_rad": status.q,
-                "qd_rad_s": status.qd,
-                "torque_nm": status.torque,
-                "setpoint_rad": setpoint,
+                "q_rad": status.q.tolist(),
+                "qd_rad_s": status.qd.tolist(),
+                "torque_nm": status.torque.tolist(),
+                "setpoint_rad": None if setpoint is None else setpoint.tolist(),
                 "gripper_opening": status.gripper_opening,
                 "flags": status.flags,
             }
-            out.append((max(0, round(t * 1e9)), dumps(message, option=option)))
+            out.append((int(t * 1e9 + 0.5) if t > 0 else 0, dumps(message)))
         self.log.add_many(ch.JOINT_STATE, out)
 
     # ------------------------------------------------------------------ publisher
@@ -359,6 +350,8 @@ class RunRecorder:
             if self._robot is not None:
                 self._robot.telemetry = self._previous_hook
             self.log.close()
+            if self.live is not None:
+                self.live.close()
 
     def __enter__(self) -> RunRecorder:
         return self

@@ -1,30 +1,29 @@
 """The MCAP file of a run, written chunk by chunk so a killed run leaves a readable file.
 
-`McapLog` registers every channel of arborist.recording.channels up front and adds messages
-(already-encoded JSON) under one lock, so the telemetry hook's thread and the run's thread may
-both write. `end_chunk()` closes the chunk in progress and hands it to the operating system:
-the recorder calls it every `chunk_s` of robot time, so a SIGKILL loses at most that much (the
-file then lacks its summary; arborist.recording.reader reads it up to its last whole chunk).
-`tee` (e.g. the Foxglove live server) receives every message too, as it is added.
+`McapLog` registers every channel of arborist.recording.channels in a foxglove-sdk `Context`
+and hands each message (already-encoded JSON) to it: the SDK's native MCAP writer puts it in
+the file, and a live-plot server sharing that context (arborist.recording.live) sends it to
+its clients, from the same call. Logging is thread-safe and costs about a microsecond (the
+Python `mcap` writer took three to eight per message, which alone cost the sort run ~10 %).
+Chunks close every CHUNK_BYTES of messages, compressed with LZ4 (cheaper than zstd at this
+size), and each goes to the file as it closes (the SDK keeps no buffer beyond the chunk in
+progress: checked by a SIGKILL test), so a killed run loses at most that chunk; the file then
+lacks its summary, and arborist.recording.reader reads it up to its last whole chunk. The
+`mcap` library reads it.
 """
 
 from __future__ import annotations
 
 import threading
 from pathlib import Path
-from typing import Protocol
+from typing import Any
 
 from arborist.recording.channels import CHANNELS, FORMAT, ChannelSpec
 
 NS_PER_S = 1_000_000_000
-
-
-class Tee(Protocol):
-    """A second destination of every message (the live server)."""
-
-    def log(self, spec: ChannelSpec, time_ns: int, data: bytes) -> None: ...
-
-    def close(self) -> None: ...
+CHUNK_BYTES = 32 * 1024
+"""Uncompressed bytes per chunk (about 0.45 s of a sim run): what a SIGKILL may lose at most.
+Smaller chunks cost more per message (each chunk is compressed and indexed on its own)."""
 
 
 def time_ns(time_s: float) -> int:
@@ -33,68 +32,82 @@ def time_ns(time_s: float) -> int:
 
 
 class McapLog:
-    """One MCAP file with the run channels; add() messages, end_chunk() often, close() once."""
+    """One MCAP file with the run channels; add() messages, close() once.
 
-    def __init__(self, path: str | Path, *, tee: Tee | None = None):
-        from mcap.writer import CompressionType, Writer
+    context: a foxglove-sdk Context to log into (a live server's, so it receives every
+    message too); by default one of its own. `counts` counts the messages per topic.
+    """
+
+    def __init__(self, path: str | Path, *, context: Any = None):
+        import foxglove
+        from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.tee = tee
-        self._file = self.path.open("wb")
-        # chunk_size is a ceiling only: end_chunk() closes chunks by robot time well before it.
-        self._writer = Writer(self._file, chunk_size=4 << 20, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library=f"{FORMAT} (mcap python)")
-        self._ids: dict[str, int] = {}
+        self.context = context if context is not None else foxglove.Context()
+        options = MCAPWriteOptions(
+            compression=MCAPCompression.Lz4,
+            compression_threads=0,  # compress on the logging thread: no thread of its own
+            chunk_size=CHUNK_BYTES,
+        )
+        self._writer = foxglove.open_mcap(
+            str(self.path), allow_overwrite=True, context=self.context, writer_options=options
+        )
+        self._channels: dict[str, Any] = {}
+        self._registered: list[Any] = []
         for spec in CHANNELS:
-            schema_id = self._writer.register_schema(
-                spec.schema_name, "jsonschema", spec.schema_bytes()
+            schema = foxglove.Schema(
+                name=spec.schema_name, encoding="jsonschema", data=spec.schema_bytes()
             )
-            self._ids[spec.topic] = self._writer.register_channel(spec.topic, "json", schema_id)
+            channel = foxglove.Channel(
+                spec.topic,
+                schema=schema,
+                message_encoding="json",
+                context=self.context,
+                metadata={"format": FORMAT},
+            )
+            self._registered.append(channel)
+            self._channels[spec.topic] = channel.base
         self._lock = threading.Lock()
-        self.counts: dict[str, int] = dict.fromkeys(self._ids, 0)
+        self.counts: dict[str, int] = dict.fromkeys(self._channels, 0)
         self.closed = False
-        self._writer.flush()  # schemas and channels reach the disk before any message
 
     def add(self, spec: ChannelSpec, time_ns: int, data: bytes) -> None:
-        """Add one encoded message on a channel at a log time (ns)."""
-        with self._lock:
-            if self.closed:
-                return
-            self._writer.add_message(self._ids[spec.topic], time_ns, data, time_ns)
-            self.counts[spec.topic] += 1
-        if self.tee is not None:
-            self.tee.log(spec, time_ns, data)
+        """Log one encoded message on a channel at a log time (ns)."""
+        if self.closed:
+            return
+        self._channels[spec.topic].log(data, time_ns)
+        self.counts[spec.topic] += 1
 
     def add_many(self, spec: ChannelSpec, messages: list[tuple[int, bytes]]) -> None:
-        """Add (time_ns, data) messages on one channel, in order."""
-        with self._lock:
-            if self.closed:
-                return
-            channel = self._ids[spec.topic]
-            add = self._writer.add_message
-            for stamp, data in messages:
-                add(channel, stamp, data, stamp)
-            self.counts[spec.topic] += len(messages)
-        if self.tee is not None:
-            for stamp, data in messages:
-                self.tee.log(spec, stamp, data)
-
-    def end_chunk(self) -> None:
-        """Close the chunk in progress and push it to the operating system."""
-        with self._lock:
-            if not self.closed:
-                self._writer.flush()
+        """Log (time_ns, data) messages on one channel, in order."""
+        if self.closed:
+            return
+        log = self._channels[spec.topic].log
+        for stamp, data in messages:
+            log(data, stamp)
+        self.counts[spec.topic] += len(messages)
 
     def close(self) -> None:
-        """Write the indexes and summary and close the file (idempotent)."""
+        """Write the last chunk, the indexes and the summary; close the file (idempotent)."""
         with self._lock:
             if self.closed:
                 return
             self.closed = True
-            try:
-                self._writer.finish()
-            finally:
-                self._file.close()
-        if self.tee is not None:
-            self.tee.close()
+        try:
+            self._writer.close()
+        finally:
+            for channel in self._registered:
+                channel.close()
+            _forget(self._registered)
+
+
+def _forget(channels: list[Any]) -> None:
+    """Drop closed channels from foxglove's module-level registry, which keeps every channel
+    ever made (a campaign worker records many runs in one process)."""
+    from foxglove import channel as module
+
+    registry = getattr(module, "_channels_by_id", None)
+    if isinstance(registry, dict):
+        for channel in channels:
+            registry.pop(channel.id(), None)
