@@ -141,6 +141,9 @@ def test_skills_publish_camera_detections_world_and_tool_paths(tmp_path, registr
     assert sink.closed
     # the run closes its view before the robot, so the last tick's statuses are drawn
     assert view.scene.statuses[str(seen["root"].id)] == "SUCCESS"
+    # the panel follows the tick's changes only, and still ends on every node's last status
+    final = {str(node.id): node.status.value for node in seen["root"].iterate()}
+    assert view.scene.statuses == final
     assert f"{SCENE}/camera/frustum" in sink.objects
     assert any(p.startswith(f"{SCENE}/camera/detections/") for p in sink.objects)
     assert f"{SCENE}/trajectory" in sink.objects

@@ -137,6 +137,12 @@ class LiveView:
         self._world: Any = None
         self._deferred: Any = None
         self.url: str | None = None
+        # From snapshots that carry their tick's changes: row ids by node number (made once per
+        # tree), the rows changed since the last look, and those sent but maybe not yet drawn.
+        self._tree_index: Any = None
+        self._row_ids: list[str] = []
+        self._changed_rows: dict[str, str] = {}
+        self._unconfirmed_rows: dict[str, str] = {}
 
     # ---- lifecycle ---------------------------------------------------------------------
     def start(self) -> str:
@@ -361,6 +367,16 @@ class LiveView:
         as soon as new state is there and a frame period has passed, so reading one snapshot
         per period still gives it nearly `rate_hz` frames a second.)
         """
+        changes = getattr(snapshot, "changes", None)
+        if changes:
+            index = snapshot.index
+            if index is not self._tree_index:
+                self._tree_index = index
+                self._row_ids = [str(node.id) for node in index.nodes]
+                self._changed_rows, self._unconfirmed_rows = {}, {}
+            ids, changed = self._row_ids, self._changed_rows
+            for number, status in changes:
+                changed[ids[number]] = status.value
         now = time.monotonic()
         if now - self._observed_at < 1.0 / self.rate_hz:
             self._deferred = snapshot
@@ -377,12 +393,38 @@ class LiveView:
             self.set_tree(view.root)
         if view.q_rad is not None:
             self.publish_robot(view.q_rad, view.gripper_opening)
-        if view.statuses is not None:
+        if view.changes is not None:
+            self._publish_changed_rows()
+        elif view.statuses is not None:
             self.publish_tree(view.statuses)
         elif view.root is not None:
             self.publish_tree(statuses_from_root(view.root))
         if self._world is not None:
             self.publish_objects(self._world.objects)
+
+    def _publish_changed_rows(self) -> None:
+        """Send the rows changed since the panel was last known drawn (latest wins on the
+        board, so rows sent in a value the feeder may have skipped go again): the cost follows
+        the changes, not the tree."""
+        if not self._changed_rows:
+            return
+        if self._unconfirmed_rows and self._everything_drawn():
+            self._unconfirmed_rows = {}
+        self._unconfirmed_rows.update(self._changed_rows)
+        self._changed_rows = {}
+        self._put("statuses", dict(self._unconfirmed_rows))
+
+    def _everything_drawn(self) -> bool:
+        """Whether the scene drew every value published so far (no waiting)."""
+        with self._lock:
+            if self._local is not None:
+                return not self._pending and not self._busy
+            if self._sink is None:
+                return False
+            try:
+                return bool(self._sink.all_applied())
+            except Exception:  # a failing feeder is reported by the next publish
+                return False
 
     # ---- the thread (sink_factory views only) -------------------------------------------
     def _run(self) -> None:

@@ -5,6 +5,8 @@ knows which fields the view reads from it, so both the live view and the recorde
 shapes: an object with attributes or a mapping, with robot time (`time_s` / `t` / `now`), the robot
 status (`status` / `robot_status` / `robot`, carrying `.q` in rad and `.gripper_opening` 0..1), the
 py_trees root (`root` / `tree`) and node statuses (`statuses` / `node_statuses`, by id or name).
+A mission's TickSnapshot also carries `changes` (node number, status) and `index` (the run's
+TreeIndex); then the whole-tree `statuses` are not read, so reading costs what changed.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ class SnapshotView:
     gripper_opening: float | None
     root: Any
     statuses: Mapping[Any, Any] | None
+    changes: list[tuple[int, Any]] | None = None
+    index: Any = None
 
 
 def _field(obj: Any, *names: str) -> Any:
@@ -56,13 +60,21 @@ def read_snapshot(snapshot: Any) -> SnapshotView:
     root = _field(snapshot, "root", "tree")
     if root is not None and not hasattr(root, "iterate"):
         root = getattr(root, "root", None)
-    statuses = _field(snapshot, "statuses", "node_statuses")
-    if statuses is not None and not isinstance(statuses, Mapping):
-        statuses = None
+    changes = getattr(snapshot, "changes", None) if not isinstance(snapshot, Mapping) else None
+    index = getattr(snapshot, "index", None) if changes is not None else None
+    if changes is not None and index is not None:
+        statuses = None  # the whole tree is not needed: the changes say what moved
+    else:
+        changes = index = None
+        statuses = _field(snapshot, "statuses", "node_statuses")
+        if statuses is not None and not isinstance(statuses, Mapping):
+            statuses = None
     return SnapshotView(
         time_s=float(time_s) if isinstance(time_s, int | float) else None,
         q_rad=None if q is None else np.asarray(q, dtype=float),
         gripper_opening=float(opening) if isinstance(opening, int | float) else None,
         root=root,
         statuses=statuses,
+        changes=changes,
+        index=index,
     )
