@@ -235,3 +235,15 @@ def _empty_recording(path: Path) -> None:
     recorder = RunRecorder(path)
     recorder.write_inputs(type("M", (), {"name": "m"})(), device="mock", seed=0)
     recorder.close()
+
+
+def test_the_documented_foxglove_layout_is_the_one_the_code_builds():
+    from arborist.recording.layout import run_layout
+
+    layout = json.loads((ROOT / "docs" / "foxglove-layout.json").read_text())
+    assert layout == run_layout(), "regenerate: python -m arborist.recording.layout"
+    text = json.dumps(layout)
+    for spec in (ch.JOINT_STATE, ch.TREE_STATUS, ch.TREE_OBJECT):
+        assert spec.topic in text
+    for field in ("q_rad", "setpoint_rad", "qd_rad_s", "torque_nm", "gripper_opening"):
+        assert field in ch.JOINT_STATE.properties and f".{field}" in text
