@@ -1,7 +1,7 @@
 """Benchmark of the live view: scene updates per second, and the control loop with the view on/off.
 
     python bench/bench_view.py [--seconds 3] [--rounds 15] [--loop-seconds 0.5] [--rate 60]
-                               [--device mock|sim] [--no-browser] [--scene-here]
+                               [--device mock|sim] [--no-browser] [--scene-here] [--short]
 
 1. Scene updates/s sustained: a real meshcat server (and, when chromium is installed, a headless
    browser connected to it, so every command also goes out over the websocket); each update moves
@@ -16,6 +16,8 @@
    drawn (the observer on the loop's thread plus any publisher thread). `--scene-here` runs the
    Scene in this process on a publisher thread (the design before the feeder owned it), for
    comparison.
+
+--short: a smoke run for the suite (0.5 s of updates, 3 rounds of 0.2 s, no browser).
 """
 
 from __future__ import annotations
@@ -297,7 +299,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--scene-here", action="store_true", help="run the Scene in this process (comparison)"
     )
+    parser.add_argument("--short", action="store_true", help="a quick smoke run")
     args = parser.parse_args(argv)
+    if args.short:
+        args.seconds, args.rounds, args.loop_seconds, args.no_browser = 0.5, 3, 0.2, True
     description = RobotDescription.default()
     device = args.device
     if device is None:

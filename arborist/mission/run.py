@@ -353,12 +353,13 @@ class MissionRun:
     robot: an already connected Robot (never closed here); otherwise `connect` (default:
     arborist.drivers.connect with `device_options`) opens one, closed by finish() unless
     keep_robot_open (then by close()). observers: tick observers (their optional close() runs
-    at finish). record: also write the tree log <report>.tree.jsonl and, with the default
-    connector, the drivers' telemetry <report>.telemetry.csv beside the report (what
-    `arborist replay` plays; left to the caller if it passes its own TreeRecorder). view: also
-    open a live meshcat view (its URL is printed; implies record); a LiveView passed among
-    `observers` is used either way. `context.view` is that LiveView, or None, so
-    skills can publish to it without waiting.
+    at finish). record: also record the run into <report>.mcap beside the report
+    (arborist.recording: joint states from the robot's telemetry hook, tree changes, skills'
+    publications, object events, the report; what `arborist replay` plays; a RunRecorder the
+    caller passes among `observers` is used instead, and a live-plot server among them
+    receives the same messages). view: also open a live meshcat view (its URL is printed;
+    implies record); a LiveView passed among `observers` is used either way. `context.view` is
+    what the skills publish to without waiting: the recorder and that LiveView, or None.
     """
 
     def __init__(
@@ -668,8 +669,8 @@ def run_mission(
     device: overrides the mission's `device:`. robot: an already connected Robot (the caller
     closes it); otherwise `connect(device, mission, seed, realtime)` (default: arborist.drivers
     .connect) opens one, and it is closed at the end. observers: called after every tick with a
-    TickSnapshot; an observer's optional close() is called when the run ends. record: also write
-    the tree log and telemetry beside the report, for `arborist replay`. view: also open a live
+    TickSnapshot; an observer's optional close() is called when the run ends. record: also record
+    the run into <report>.mcap beside the report, for `arborist replay`. view: also open a live
     meshcat view (implies record); off by default so library callers and tests start no server.
     `arborist run` records always and opens the view unless --no-view. See MissionRun.
     """

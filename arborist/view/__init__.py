@@ -8,8 +8,8 @@
 
 Publishing never blocks: the newest value of each kind goes to the feeder process, which owns
 the scene and sends meshcat only what changed, at most `rate_hz` frames a second.
-`TreeRecorder` writes the per-tick statuses that `arborist replay` plays back with the drivers'
-telemetry.
+`arborist replay` plays a run's recording (arborist.recording; `TreeRecorder` is its recorder's
+older name) back into this view.
 """
 
 from arborist.view.arm_model import ArmModelError, LinkMesh, dh_frames, load_link_meshes
