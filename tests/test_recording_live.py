@@ -94,10 +94,10 @@ def test_a_live_run_streams_joint_states_without_slowing_the_loop(tmp_path):
     assert not issues
     with_server, without = [], []
     rates = []
-    for round_ in range(3):
+    for round_ in range(5):
         for side in ("on", "off") if round_ % 2 == 0 else ("off", "on"):
             if side == "off":
-                without.append(_loop_rate(mission, 1.5, [], tmp_path))
+                without.append(_loop_rate(mission, 1.2, [], tmp_path))
                 continue
             server = LiveServer(port=0)
             client = Client(server.url, "/arm/joint_state")
@@ -107,7 +107,7 @@ def test_a_live_run_streams_joint_states_without_slowing_the_loop(tmp_path):
                 assert client.subscribed.wait(10), client.error
 
             try:
-                rate = _loop_rate(mission, 1.5, [server], tmp_path, subscribed)
+                rate = _loop_rate(mission, 1.2, [server], tmp_path, subscribed)
             finally:
                 time.sleep(0.2)
                 client.stop.set()
