@@ -80,6 +80,19 @@ class TickSnapshot:
     (the telemetry hook's last sample) and asks the robot only when there is none.
     """
 
+    __slots__ = (
+        "_last_status",
+        "_robot_status",
+        "_statuses",
+        "changes",
+        "index",
+        "nodes",
+        "robot",
+        "root",
+        "tick",
+        "time_s",
+    )
+
     def __init__(
         self,
         tick: int,

@@ -269,11 +269,19 @@ class RunRecorder:
             self.log.add(ch.WORLD_OBJECTS, time_ns(t), _dumps({"t_s": t, "objects": moved}))
 
     def _write_samples(self, batch: list[Sample]) -> None:
-        """Encode a batch of exchanges as /arm/joint_state messages (telemetry hook callback)."""
+        """Encode a batch of exchanges as /arm/joint_state messages (telemetry hook callback).
+
+        Exchanges at the same robot instant (on the lockstep simulator a skill's status read
+        right after the poll, often after a new setpoint) read the same state: only the last
+        of them, with the newest setpoint, is kept (a third of a sort run's exchanges).
+        """
         dumps = orjson.dumps
         out = []
-        for setpoint, status in batch:
+        last = len(batch) - 1
+        for k, (setpoint, status) in enumerate(batch):
             t = status.time_s
+            if k < last and batch[k + 1][1].time_s == t:
+                continue
             message = {
                 "t_s": t,
                 "q_rad": status.q.tolist(),
