@@ -21,7 +21,15 @@ from collections.abc import Sequence
 
 from arborist import __version__
 
-COMMAND_MODULES: tuple[str, ...] = ("calibrate", "mission", "device", "replay", "tune", "campaign")
+COMMAND_MODULES: tuple[str, ...] = (
+    "calibrate",
+    "mission",
+    "device",
+    "replay",
+    "recording",
+    "tune",
+    "campaign",
+)
 
 EXIT_OK = 0
 EXIT_FAILURE = 1

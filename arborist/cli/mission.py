@@ -121,6 +121,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
         help="override a node parameter (repeatable)",
     )  # fmt: skip
+    run.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="serve live plots (the recording's channels) over the Foxglove WebSocket protocol",
+    )
+    run.add_argument(
+        "--foxglove-port",
+        type=_port,
+        default=8765,
+        metavar="N",
+        help="port of the live-plot server on 127.0.0.1 (default 8765; 0 picks a free one)",
+    )
     run.set_defaults(handler=_run, realtime=False)
 
     validate = subparsers.add_parser(
@@ -146,6 +158,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     schema.add_argument("--mission", type=Path, help="also load this mission's plugin folders")
     _add_trust_options(schema)
     schema.set_defaults(handler=_schema)
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"a port is 0..65535, got {port}")
+    return port
+
+
+def _live_plots(port: int) -> list:
+    """The Foxglove live-plot server as a run observer (its URL printed), or nothing."""
+    from arborist.recording.live import LiveServer, LiveServerError
+
+    try:
+        server = LiveServer(port=port)
+    except LiveServerError as error:
+        print(f"arborist: no live plots: {error}", file=sys.stderr)
+        return []
+    print(f"live plots: {server.url} (in Foxglove: Open connection, Foxglove WebSocket)")
+    return [server]
 
 
 def _warn_problems(registry) -> None:
@@ -221,6 +256,7 @@ def _run_mission(args: argparse.Namespace, registry, terminal):
                 "reach that address can watch the cell",
                 file=sys.stderr,
             )
+    plots = _live_plots(args.foxglove_port) if args.foxglove else []
     if args.faults or args.set:
         return _run_case(args, terminal)  # None: the case is invalid
     return run_mission(
@@ -230,7 +266,7 @@ def _run_mission(args: argparse.Namespace, registry, terminal):
         seed=args.seed,
         realtime=args.realtime,
         report_path=args.report,
-        observers=[terminal],
+        observers=[terminal, *plots],
         view=view_wanted(args.view),
         record=True,
         registry=registry,
@@ -267,7 +303,7 @@ def _summarise(result) -> int:
         print(f"arborist: the report was not written: {result.write_error}", file=sys.stderr)
         return result.exit_code
     print(f"report: {result.report_path}", file=stream)
-    if not result.issues and run_files(result.report_path).tree.is_file():
+    if not result.issues and run_files(result.report_path).recording.is_file():
         print(f"replay: arborist replay {result.report_path}", file=stream)
     return result.exit_code
 

@@ -94,10 +94,9 @@ def write_atomic(path: str | Path, text: str) -> Path:
 
 def run_file_paths(report_path: str | Path) -> list[Path]:
     """The report and every recording file of the run at `report_path`."""
-    from arborist.view import run_files
+    from arborist.recording.files import run_files
 
-    files = run_files(report_path)
-    return [files.report, files.telemetry, files.tree]
+    return list(run_files(report_path).all())
 
 
 def clear_run_files(report_path: str | Path, recordings: bool = True) -> list[str]:
