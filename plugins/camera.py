@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,12 +25,13 @@ from arborist.vision import (
     BUILTIN_COLOURS,
     CalibrationError,
     ColourRange,
-    Detector,
     VisionError,
     colour_from_mapping,
     load_calibration,
-    open_camera,
 )
+
+if TYPE_CHECKING:  # OpenCV's Detector and sources are imported when a run first uses them
+    from arborist.vision import Detector
 
 __all__ = ["CAMERA", "CameraRig", "check_camera"]
 
@@ -103,6 +104,8 @@ class CameraRig:
     def read(self) -> np.ndarray:
         """The next BGR frame (the sim camera renders the run's world as it is now)."""
         if self._camera is None:
+            from arborist.vision import open_camera
+
             world = self.context.resources.get("world") if self.context is not None else None
             self._camera = open_camera(
                 self.source, world=world, camera_file=self.model_path, seed=self.seed
@@ -113,6 +116,8 @@ class CameraRig:
         self, colours: list[str] | None = None, *, object_height_m: float = 0.03
     ) -> Detector:
         """A Detector for these colours (default: all), limited to the world's workspace."""
+        from arborist.vision import Detector
+
         known = {c.name: c for c in self.colours}
         chosen = [known[c] for c in colours] if colours else list(self.colours)
         world = self.context.resources.get("world") if self.context is not None else None

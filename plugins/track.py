@@ -8,6 +8,7 @@ from arborist.plugins.skill_support import MotionSkill, grasp_point, object_id
 
 from arborist.kinematics import UnreachableError
 from arborist.vision import Tracker
+from arborist.vision.tracking import preload
 
 
 class Track(MotionSkill):
@@ -31,6 +32,10 @@ class Track(MotionSkill):
     object_height_m = Param(float, 0.03, unit="m", minimum=0.001, maximum=0.2,
                             doc="object height, to map each blob at half height")  # fmt: skip
     target = Input(dict, doc="the object to follow (as detect wrote it)")
+
+    def setup(self, **kwargs) -> None:
+        super().setup(**kwargs)
+        preload()  # the tracker's solver, before the run's first tick rather than inside one
 
     def initialise(self) -> None:
         self.problem = self.missing("camera")

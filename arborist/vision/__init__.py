@@ -3,55 +3,45 @@
 Pipeline: a camera source (`open_camera`) gives BGR frames; a `Detector` segments them by colour
 (one HSV conversion per frame) and maps each blob to the table through a `Calibration`
 (`calibrate` / `load_calibration`); a `Tracker` keeps IDs and velocities across frames.
+
+Names are imported on first use (PEP 562 `__getattr__`), so that a module needing only the colour
+table does not pay for OpenCV and scipy at start-up.
 """
 
-from arborist.vision.board import Checkerboard
-from arborist.vision.calibration import Calibration, calibrate, find_board, normalise_corners
-from arborist.vision.camera_file import load_calibration, parse_calibration, save_calibration
-from arborist.vision.camera_model import PinholeCamera
-from arborist.vision.colours import (
-    BUILTIN_COLOURS,
-    DEFAULT_COLOURS,
-    ColourRange,
-    colour_from_mapping,
-)
-from arborist.vision.errors import CalibrationError, CameraError, EndOfStreamError, VisionError
-from arborist.vision.locate import Detection, Detector
-from arborist.vision.segment import Blob, Segmenter
-from arborist.vision.sources import (
-    CameraSource,
-    ImageFolderSource,
-    VideoCaptureSource,
-    open_camera,
-)
-from arborist.vision.tracking import Track, Tracker
+from __future__ import annotations
 
-__all__ = [
-    "BUILTIN_COLOURS",
-    "DEFAULT_COLOURS",
-    "Blob",
-    "Calibration",
-    "CalibrationError",
-    "CameraError",
-    "CameraSource",
-    "Checkerboard",
-    "ColourRange",
-    "Detection",
-    "Detector",
-    "EndOfStreamError",
-    "ImageFolderSource",
-    "PinholeCamera",
-    "Segmenter",
-    "Track",
-    "Tracker",
-    "VideoCaptureSource",
-    "VisionError",
-    "calibrate",
-    "colour_from_mapping",
-    "find_board",
-    "load_calibration",
-    "normalise_corners",
-    "open_camera",
-    "parse_calibration",
-    "save_calibration",
-]
+from arborist.lazy import lazy_exports
+
+_SOURCES = {
+    "arborist.vision.board": ("Checkerboard",),
+    "arborist.vision.calibration": ("Calibration", "calibrate", "find_board", "normalise_corners"),
+    "arborist.vision.camera_file": ("load_calibration", "parse_calibration", "save_calibration"),
+    "arborist.vision.camera_model": ("PinholeCamera",),
+    "arborist.vision.colours": (
+        "BUILTIN_COLOURS",
+        "DEFAULT_COLOURS",
+        "ColourRange",
+        "colour_from_mapping",
+    ),
+    "arborist.vision.errors": (
+        "CalibrationError",
+        "CameraError",
+        "EndOfStreamError",
+        "VisionError",
+    ),
+    "arborist.vision.locate": ("Detection", "Detector"),
+    "arborist.vision.segment": ("Blob", "Segmenter"),
+    "arborist.vision.sources": (
+        "CameraSource",
+        "ImageFolderSource",
+        "VideoCaptureSource",
+        "open_camera",
+    ),
+    "arborist.vision.tracking": ("Track", "Tracker"),
+}
+_MODULE_OF = {name: module for module, names in _SOURCES.items() for name in names}
+
+__all__ = sorted(_MODULE_OF)
+
+
+__getattr__, __dir__ = lazy_exports(__name__, _MODULE_OF, globals())

@@ -11,8 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
-import numpy as np
+import numpy as np  # OpenCV is imported where it is used: loading this module must stay cheap
 
 from arborist.vision.board import Checkerboard
 from arborist.vision.camera_model import PinholeCamera
@@ -32,6 +31,8 @@ def normalise_corners(corners: np.ndarray) -> np.ndarray:
 
 
 def _gray(frame: np.ndarray) -> np.ndarray:
+    import cv2
+
     if frame.ndim == 2:
         return frame
     if frame.ndim == 3 and frame.shape[2] == 3:
@@ -71,6 +72,8 @@ def _orient(corners: np.ndarray, gray: np.ndarray, columns: int, rows: int) -> n
 
 def find_board(frame: np.ndarray, board: Checkerboard) -> np.ndarray:
     """The board's inner corners (N, 2) px, sub-pixel, in the order of `board.corners_m()`."""
+    import cv2
+
     gray = _gray(frame)
     pattern = (board.columns, board.rows)
     flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
@@ -108,6 +111,8 @@ class Calibration:
 
     def to_table(self, pixels: np.ndarray, z_m: float | np.ndarray = 0.0) -> np.ndarray:
         """Pixels (N, 2) -> table (x, y) m of points at height z_m (perspective-correct)."""
+        import cv2
+
         px = np.asarray(pixels, float).reshape(-1, 2)
         if self.camera is not None:
             return self.camera.pixel_to_plane(px, z_m)[:, :2]
@@ -132,6 +137,8 @@ def _estimate_camera(
 
     Model: square pixels, principal point at the image centre, no distortion.
     """
+    import cv2
+
     guess = np.array([[float(width), 0, width / 2], [0, float(width), height / 2], [0, 0, 1]])
     flags = (
         cv2.CALIB_USE_INTRINSIC_GUESS
@@ -161,6 +168,8 @@ def calibrate(
     distortion: np.ndarray | None = None,
 ) -> Calibration:
     """Calibrate from one frame showing `board`; pass `matrix` (K) to use known intrinsics."""
+    import cv2
+
     height, width = frame.shape[:2]
     corners = find_board(frame, board)
     world = board.corners_m()
@@ -184,6 +193,8 @@ def calibrate(
 
 def homography_errors_mm(calibration: Calibration, frame: np.ndarray) -> tuple[float, float]:
     """RMS and max error (mm) of the homography alone on the board seen in `frame`."""
+    import cv2
+
     if calibration.board is None:
         raise CalibrationError("this calibration does not record its board")
     corners = find_board(frame, calibration.board)

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
-import numpy as np
+import numpy as np  # OpenCV is imported where it is used: loading this module must stay cheap
 
 from arborist.vision.errors import CalibrationError
 
@@ -98,6 +97,8 @@ class PinholeCamera:
 
     def project(self, points_m: np.ndarray) -> np.ndarray:
         """World points (N, 3) m -> pixels (N, 2); points must lie in front of the camera."""
+        import cv2
+
         points = np.asarray(points_m, float).reshape(-1, 3)
         if self.has_distortion:
             rvec, _ = cv2.Rodrigues(self.rotation)
@@ -114,6 +115,8 @@ class PinholeCamera:
 
     def rays(self, pixels: np.ndarray) -> np.ndarray:
         """Pixels (N, 2) -> unit ray directions (N, 3) in the world frame, from `position_m`."""
+        import cv2
+
         px = np.asarray(pixels, float).reshape(-1, 2)
         if self.has_distortion:
             norm = cv2.undistortPoints(px.reshape(-1, 1, 2), self.matrix, self.distortion)

@@ -4,6 +4,9 @@ Each frame's detections are assigned to the tracks' predicted positions by minim
 (scipy's linear_sum_assignment), only within the same colour and within a gate. Tracks are
 alpha-beta filtered (position and velocity), coast on their velocity when missed, and are dropped
 after `max_lost_frames` misses; unmatched detections start new tracks.
+
+scipy.optimize takes about 0.4 s to import, so it is imported on first use (or by `preload`),
+not when this module loads.
 """
 
 from __future__ import annotations
@@ -11,14 +14,22 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from arborist.vision.errors import VisionError
-from arborist.vision.locate import Detection
+
+if TYPE_CHECKING:
+    from arborist.vision.locate import Detection
 
 _FORBIDDEN = 1e6
+
+
+def preload() -> None:
+    """Import the assignment solver now (about 0.4 s), e.g. in a node's setup, so that the first
+    `Tracker.update` inside a tick does not stall on it."""
+    import scipy.optimize  # noqa: F401
 
 
 @dataclass
@@ -88,6 +99,8 @@ class Tracker:
                         d = float(np.linalg.norm(det.position_m - predicted[i]))
                         if d <= self.gate_m:
                             cost[i, j] = d
+            from scipy.optimize import linear_sum_assignment
+
             rows, cols = linear_sum_assignment(cost)
             for i, j in zip(rows, cols, strict=True):
                 if cost[i, j] >= _FORBIDDEN:

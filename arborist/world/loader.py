@@ -6,6 +6,7 @@ Masses are written in grams (`mass_g`) and stored in kg; angles in degrees, stor
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -64,6 +65,12 @@ class _Fields(FieldReader[WorldError]):
         return lo, hi
 
 
+@functools.cache
+def _gripper_opening_m() -> float:
+    """The shipped arm's widest gripper opening, m (read once: a world checks every object)."""
+    return RobotDescription.default().gripper.max_opening_m
+
+
 def _object(f: _Fields, data: Any, path: tuple, index: int) -> tuple[WorldObject, bool]:
     f.mapping(data, path, _OBJECT)
     colour = f.text(data, path, "colour")
@@ -72,7 +79,7 @@ def _object(f: _Fields, data: Any, path: tuple, index: int) -> tuple[WorldObject
         raise f.fail((*path, "shape"), f"expected one of {', '.join(SHAPES)}, got {shape!r}")
     position = f.vector(data, path, "position_m", 2, None)
     size = f.number(data, path, "size_m", positive=True)
-    gripper = RobotDescription.default().gripper.max_opening_m
+    gripper = _gripper_opening_m()
     if size > gripper:
         raise f.fail((*path, "size_m"), f"{size} m is wider than the gripper opens ({gripper} m)")
     obj = WorldObject(

@@ -12,8 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
-import numpy as np
+import numpy as np  # OpenCV is imported where it is used: loading this module must stay cheap
 
 from arborist.palette import PALETTE_RGB
 from arborist.vision.camera_model import PinholeCamera
@@ -113,6 +112,8 @@ class SimCamera:
         return (b, g, r)
 
     def _fill(self, image: np.ndarray, pixels: np.ndarray, colour: tuple[float, float, float]):
+        import cv2
+
         pts = np.round(pixels * _SCALE).astype(np.int32)
         cv2.fillConvexPoly(image, pts, colour, cv2.LINE_AA, _SHIFT)
 
@@ -123,6 +124,8 @@ class SimCamera:
         Table coordinates and lighting are smooth over the image, so they are computed on a grid
         of every 4th pixel and interpolated; the table's edge stays sub-pixel sharp.
         """
+        import cv2
+
         cam = self.camera
         h, w = cam.height_px, cam.width_px
         step = 4
@@ -188,6 +191,8 @@ class SimCamera:
                 self._fill(image, self.camera.project(square), self._bgr((25, 25, 25), shade))
 
     def _draw_bin(self, image: np.ndarray, bin_: Bin) -> None:
+        import cv2
+
         hx, hy = bin_.size_m[0] / 2, bin_.size_m[1] / 2
         cx, cy = bin_.position_m
         ring = np.array(
@@ -215,6 +220,8 @@ class SimCamera:
         return positive, negative
 
     def _draw_object(self, image: np.ndarray, obj: WorldObject) -> None:
+        import cv2
+
         vertices, n = _prism(obj)
         if not self._visible(vertices):
             return
@@ -245,6 +252,8 @@ class SimCamera:
 
     def render(self) -> np.ndarray:
         """One BGR frame (height_px, width_px, 3) uint8 of the world as it is now."""
+        import cv2
+
         image = self._background.copy()
         eye = self.camera.position_m
         objects = self.world.visible_objects()

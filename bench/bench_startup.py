@@ -1,0 +1,106 @@
+"""Start-up time of the `arborist` command as whole processes, beside a bare `python -c pass`.
+
+    python bench/bench_startup.py [--rounds 10] [--short]
+
+Each round runs every command once, in turn (interleaved, so load on this shared machine hits
+them alike); the figure is the median wall time over the rounds, with the ratio to the bare
+interpreter. Targets: `arborist --help` <= 0.15 s, `arborist validate missions/sort.yaml` <= 0.25 s.
+Bytecode caches are on, as in a normal install: this machine's environment sets
+PYTHONDONTWRITEBYTECODE, which would add the compiling of every module (~0.07 s) to each run, so
+the children run without it after one warm-up run that writes the caches.
+Also prints the heavy modules each command imported (numpy, OpenCV, scipy, py_trees, ...), read
+from `python -X importtime`, so a regression shows which import came back.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAVY = ("numpy", "cv2", "scipy", "scipy.optimize", "py_trees", "meshcat", "matplotlib", "yaml")
+
+
+def arborist_command() -> list[str]:
+    """The installed `arborist` script beside this interpreter, else `python -m arborist`."""
+    script = Path(sys.executable).with_name("arborist")
+    if script.exists():
+        return [str(script)]
+    found = shutil.which("arborist")
+    return [found] if found else [sys.executable, "-m", "arborist"]
+
+
+CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def wall_s(command: list[str]) -> float:
+    """Wall time of one run of the command, s; exits if it fails."""
+    start = time.perf_counter()
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, check=False, env=CHILD_ENV)
+    elapsed = time.perf_counter() - start
+    if done.returncode != 0:
+        sys.exit(f"{' '.join(command)} failed ({done.returncode}): {done.stderr.decode()[-500:]}")
+    return elapsed
+
+
+def heavy_imports(args: list[str]) -> list[str]:
+    """The HEAVY modules `python -X importtime -m arborist ARGS` imports."""
+    done = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "arborist", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+        env={**CHILD_ENV, "PYTHONWARNINGS": "ignore"},
+    )
+    names = {line.rsplit("|", 1)[-1].strip() for line in done.stderr.splitlines()}
+    return [name for name in HEAVY if name in names]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=10, help="runs of each command (median)")
+    parser.add_argument("--short", action="store_true", help="3 rounds: a smoke run")
+    args = parser.parse_args()
+    rounds = 3 if args.short else args.rounds
+    arborist = arborist_command()
+    commands = {
+        "python -c pass": ([sys.executable, "-c", "pass"], None, None),
+        "arborist --help": ([*arborist, "--help"], 0.15, ["--help"]),
+        "arborist validate missions/sort.yaml": (
+            [*arborist, "validate", "missions/sort.yaml"],
+            0.25,
+            ["validate", "missions/sort.yaml"],
+        ),
+    }
+    samples: dict[str, list[float]] = {name: [] for name in commands}
+    for command, _, _ in commands.values():
+        wall_s(command)  # warm-up: writes the bytecode caches
+    for _ in range(rounds):
+        for name, (command, _, _) in commands.items():
+            samples[name].append(wall_s(command))
+    bare = statistics.median(samples["python -c pass"])
+    load = os.getloadavg()[0]
+    print(
+        f"start-up, median of {rounds} interleaved runs as whole processes "
+        f"({os.cpu_count()} cores, load average {load:.1f})"
+    )
+    for name, (_, target, importtime_args) in commands.items():
+        median = statistics.median(samples[name])
+        line = f"  {name:<38} {median:6.3f} s  {median / bare:5.1f}x bare python"
+        if target is not None:
+            verdict = "meets" if median <= target else "MISSES"
+            line += f"   target <= {target:.2f} s: {verdict}"
+        print(line)
+        if importtime_args is not None:
+            print(f"    heavy imports: {', '.join(heavy_imports(importtime_args)) or 'none'}")
+
+
+if __name__ == "__main__":
+    main()
