@@ -4,6 +4,11 @@ Robot descriptions, worlds and missions are written by hand, so their errors mus
 and column. `load_yaml` returns plain Python data together with a `Locations` map from each value's
 path (a tuple of keys and list indices) to its position in the file. `FieldReader` reads typed
 fields out of that data and raises the caller's own error class naming file:line:col and the field.
+
+Parsing runs on libyaml's C parser where PyYAML has it (`FAST_LOADER`, several times faster than
+the pure-Python scanner); the nodes are composed and constructed by PyYAML's own Python code on
+both paths, so values and marks are the same. Bad text is re-read by the pure-Python loader, so
+every syntax error has exactly its message and file:line:col whichever parser found it.
 """
 
 from __future__ import annotations
@@ -115,13 +120,86 @@ def _build(
     return loader.construct_object(node, deep=True)
 
 
+class _PurePythonNeeded(yaml.YAMLError):
+    """The C parser's marks would differ from the pure-Python loader's here: read it in Python."""
+
+
+def fast_loader_class() -> type | None:
+    """yaml.SafeLoader on libyaml's C parser, or None when PyYAML was built without libyaml.
+
+    Not yaml.CSafeLoader: its C composer recurses on the C stack and crashes the interpreter on
+    deeply nested text (about 100 000 levels), where the Python composer raises RecursionError;
+    composing in Python costs about the same as the C composer's building of Python nodes.
+    libyaml marks some empty values (`{a: }`, `? key`) at the next token where PyYAML marks
+    them just after the key, and resolves the non-specific tag `!` differently: a document with
+    either is handed to the pure-Python loader. libyaml also accepts a few oddities PyYAML's
+    scanner refuses (a `?` inside a plain scalar in a flow collection, a `#` right after a block
+    scalar indicator, some tag characters); such text loads here and is refused without libyaml.
+    """
+    if not getattr(yaml, "__with_libyaml__", False):
+        return None
+    try:
+        from yaml._yaml import CParser
+    except ImportError:
+        return None
+    composer = yaml.composer.Composer
+
+    class CParserSafeLoader(
+        composer, CParser, yaml.constructor.SafeConstructor, yaml.resolver.Resolver
+    ):
+        """libyaml scanning and parsing; PyYAML's composer, safe constructor and resolver."""
+
+        def __init__(self, stream: str) -> None:
+            CParser.__init__(self, stream)
+            composer.__init__(self)
+            yaml.constructor.SafeConstructor.__init__(self)
+            yaml.resolver.Resolver.__init__(self)
+
+        def compose_node(self, parent: Any, index: Any) -> Any:
+            event = self.peek_event()
+            empty = isinstance(event, yaml.ScalarEvent) and not event.style and not event.value
+            if empty or getattr(event, "tag", None) == "!":
+                raise _PurePythonNeeded("an empty value or the non-specific tag")
+            return composer.compose_node(self, parent, index)
+
+    return CParserSafeLoader
+
+
+FAST_LOADER: type | None = fast_loader_class()
+"""The loader `parse_yaml` tries first; None means yaml.SafeLoader alone (set it so to compare)."""
+
+
+def _single_node(loader: Any) -> tuple[Any, Any]:
+    """The loader's one document node (None if empty) and the loader; disposed if it fails."""
+    try:
+        return loader.get_single_node(), loader
+    except BaseException:
+        loader.dispose()
+        raise
+
+
+def _compose(text: str) -> tuple[Any, Any]:
+    """The document's root node (None if empty) and the loader to construct its values with.
+
+    Tries FAST_LOADER; on any complaint about the text, yaml.SafeLoader reads it again, so that
+    its error (message and mark) is the one raised, or its result is taken if it accepts it.
+    Text with a tab goes to yaml.SafeLoader alone: libyaml accepts tabs as white space in places
+    where PyYAML refuses them, and the two must accept the same files.
+    """
+    if FAST_LOADER is not None and "\t" not in text:
+        try:
+            return _single_node(FAST_LOADER(text))
+        except (yaml.YAMLError, UnicodeError):
+            pass
+    return _single_node(yaml.SafeLoader(text))
+
+
 def parse_yaml(text: str, file: str = "<string>") -> tuple[Any, Locations]:
     """Parse one YAML document from text; raise YamlSyntaxError with its position on bad syntax."""
     locations = Locations(file)
     loader = None
     try:
-        loader = yaml.SafeLoader(text)
-        node = loader.get_single_node()
+        node, loader = _compose(text)
         if node is None:
             return None, locations
         return _build(node, (), locations, loader), locations
