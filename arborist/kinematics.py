@@ -34,6 +34,8 @@ _ANGLE_TOL_RAD = 1e-9  # round-off allowed at a joint limit; values inside it ar
 _REACH_TOL_M = 1e-12  # round-off allowed at the workspace boundary
 _STRUCTURE_TOL = 1e-9
 _AXIS_TOL_M = 1e-12  # a target this close to the base axis is on it: base angle 0, no turn-round
+_MU_GROWTH = 10.0  # ik_numeric's damping growth on a first rejected step (squares on each next)
+_MIN_IMPROVEMENT = 1.0 - 1e-9  # a step is kept if it scales the error by less than this
 
 
 class UnreachableError(ValueError):
@@ -564,19 +566,27 @@ class Arm:
 
         Each iteration solves (JᵀJ + μI)·δ = Jᵀe for the position error e, with joints that sit
         at a limit and would be pushed past it held fixed; the step is kept only if the error
-        falls (then μ shrinks tenfold) else μ grows tenfold. It stops when the error is below
-        tol_m, when μ exceeds 1e6 m² (a local minimum, or the target is out of reach) or after
-        max_iterations. No step-size fudge factor is needed. If that run stalls and ``restart``
-        is true, it runs once more from the start's shape mirrored over the top (base facing away
-        from the target, shoulder π - β2, elbow bent the other way): the local minima of this arm
-        are mostly the base pinned at a limit while the target needs the over-the-top pose.
-        ``iterations`` counts both runs.
+        falls by more than a relative 1e-9 (then μ shrinks tenfold), else μ grows by a factor
+        that squares with each rejection in a row (10, 100, 10⁴, ...), so that a stall reaches
+        the stop in a few steps. It stops when the error is below tol_m, when μ exceeds 1e6 m²
+        (a local minimum, or the target is out of reach) or after max_iterations. No step-size
+        fudge factor is needed. If that run stalls and ``restart`` is true, it runs once more
+        from the start's shape mirrored over the top (base facing away from the target, shoulder
+        π - β2, elbow bent the other way): the local minima of this arm are mostly the base
+        pinned at a limit while the target needs the over-the-top pose. ``iterations`` counts
+        both runs. One target runs on floats (`_lm_scalar`), a batch on arrays; same steps.
 
         q0 is the start (shape (3,) or broadcastable to the batch). Without it the solver starts
         from the closed form for ``elbow`` (then the other elbow, then home) where that exists,
         which usually leaves nothing to iterate. It never raises for finite targets: an
         unreachable target returns converged=False with the closest pose found.
         """
+        target = _finite_point3(p)
+        start_q = None if q0 is None else _finite_point3(q0)
+        if target is not None and (q0 is None or start_q is not None):
+            return self._ik_numeric_scalar(
+                target, start_q, _elbow_sign(elbow), tol_m, max_iterations, restart
+            )
         p = _as_points(p, "p", allow_nonfinite=True)
         if not np.isfinite(p).all():
             raise ValueError(f"ik_numeric: target p must be finite, got {p.tolist()}")
@@ -619,6 +629,136 @@ class Arm:
             error.reshape(lead),
         )
 
+    def _ik_numeric_scalar(
+        self,
+        target: tuple[float, float, float],
+        q0: tuple[float, float, float] | None,
+        sign: float,
+        tol_m: float,
+        max_iterations: int,
+        restart: bool,
+    ) -> IKResult:
+        """`ik_numeric` for one target on floats: the batch algorithm step for step, no numpy."""
+        x, y, z = target
+        if q0 is None:
+            start = self._ik_scalar(x, y, z, sign) or self._ik_scalar(x, y, z, -sign)
+            if start is None:
+                start = tuple(self.home_rad.tolist())
+            err = math.dist(self._fk_scalar(*start), target)
+            if err <= tol_m:
+                return IKResult(np.array(start), True, 0, err)
+        else:
+            (lo1, lo2, lo3), (up1, up2, up3) = self._lower, self._upper
+            start = (
+                min(max(q0[0], lo1), up1),
+                min(max(q0[1], lo2), up2),
+                min(max(q0[2], lo3), up3),
+            )
+        q, err, iterations = self._lm_scalar(target, start, tol_m, max_iterations)
+        if err > tol_m and restart:
+            q_r, err_r, it_r = self._lm_scalar(
+                target, self._mirrored_scalar(start, x, y), tol_m, max_iterations
+            )
+            iterations += it_r
+            if err_r < err:
+                q, err = q_r, err_r
+        return IKResult(np.array(q), err <= tol_m, iterations, err)
+
+    def _mirrored_scalar(
+        self, start: tuple[float, float, float], x: float, y: float
+    ) -> tuple[float, float, float]:
+        """`_mirrored_start` for one start pose."""
+        (lo1, lo2, lo3), (up1, up2, up3) = self._lower, self._upper
+        q1 = _wrap_scalar(math.atan2(y, x) + math.pi - self._off1, lo1)
+        q2 = _wrap_scalar(math.pi - start[1] - 2.0 * self._off2, lo2)
+        q3 = _wrap_scalar(-start[2] - 2.0 * self._off3, lo3)
+        return (min(max(q1, lo1), up1), min(max(q2, lo2), up2), min(max(q3, lo3), up3))
+
+    def _lm_scalar(
+        self,
+        target: tuple[float, float, float],
+        q: tuple[float, float, float],
+        tol_m: float,
+        max_iterations: int,
+    ) -> tuple[tuple[float, float, float], float, int]:
+        """`_levenberg_marquardt` for one target: (q, error in m, iterations).
+
+        The position Jacobian's columns give JᵀJ = [[u², 0, 0], [0, u² + v², u·u3 + v·v3],
+        [0, u·u3 + v·v3, a3²]] (u, v: the tool's reach and height in the arm's plane; u3, v3:
+        link 3's), so the damped step is the base joint's alone plus a 2×2 solve; a joint held
+        at its limit has a zero column, i.e. no step, and the others solve without it.
+        """
+        tx, ty, tz = target
+        (lo1, lo2, lo3), (up1, up2, up3) = self._lower, self._upper
+        a2, a3, d1, sa = self.a2_m, self.a3_m, self.d1_m, self._s_alpha
+        off1, off2, off3 = self._off1, self._off2, self._off3
+        a3_sq = a3 * a3
+        cos, sin = math.cos, math.sin
+        tol_sq = tol_m * tol_m  # squared errors compare as the errors do, without a sqrt
+
+        # The loop evaluates a candidate pose, keeps it if it is better, then steps. The start is
+        # the first candidate: always kept (no error yet), which also takes μ from 1e-3 to 1e-4
+        # and the count of steps from -1 to 0.
+        n1, n2, n3 = q
+        q1, q2, q3 = q
+        err_sq = math.inf
+        mu, grow = 1e-3, _MU_GROWTH
+        iterations = -1
+        min_improvement_sq = _MIN_IMPROVEMENT * _MIN_IMPROVEMENT
+        while True:
+            th1, b2 = n1 + off1, n2 + off2
+            b3 = b2 + n3 + off3
+            nc1, ns1 = cos(th1), sin(th1)
+            nu3, nv3 = a3 * cos(b3), a3 * sin(b3)
+            nu, nv = a2 * cos(b2) + nu3, a2 * sin(b2) + nv3
+            fx, fy, fz = tx - nc1 * nu, ty - ns1 * nu, tz - (d1 + sa * nv)
+            new_sq = fx * fx + fy * fy + fz * fz
+            if new_sq < err_sq * min_improvement_sq:  # keep it; Jᵀe, JᵀJ change only with q
+                q1, q2, q3, err_sq = n1, n2, n3, new_sq
+                h = nc1 * fx + ns1 * fy
+                g1 = nu * (nc1 * fy - ns1 * fx)
+                g2 = sa * nu * fz - nv * h
+                g3 = sa * nu3 * fz - nv3 * h
+                uu = nu * nu
+                uu_vv = uu + nv * nv
+                m23 = nu * nu3 + nv * nv3
+                mu *= 0.1
+                if mu < 1e-12:
+                    mu = 1e-12
+                grow = _MU_GROWTH
+            else:
+                mu *= grow
+                grow *= grow
+            iterations += 1
+            if err_sq <= tol_sq or mu >= 1e6 or iterations >= max_iterations:
+                break
+            d1_ = g1 / (uu + mu)
+            if (q1 <= lo1 and d1_ < 0.0) or (q1 >= up1 and d1_ > 0.0):
+                d1_ = 0.0
+            m22, m33 = uu_vv + mu, a3_sq + mu
+            det = m22 * m33 - m23 * m23
+            d2 = (m33 * g2 - m23 * g3) / det
+            d3 = (m22 * g3 - m23 * g2) / det
+            hold2 = (q2 <= lo2 and d2 < 0.0) or (q2 >= up2 and d2 > 0.0)
+            hold3 = (q3 <= lo3 and d3 < 0.0) or (q3 >= up3 and d3 > 0.0)
+            if hold2 or hold3:  # solve again without the held joints' columns
+                d2 = 0.0 if hold2 else g2 / m22
+                d3 = 0.0 if hold3 else g3 / m33
+            n1, n2, n3 = q1 + d1_, q2 + d2, q3 + d3
+            if n1 < lo1:
+                n1 = lo1
+            elif n1 > up1:
+                n1 = up1
+            if n2 < lo2:
+                n2 = lo2
+            elif n2 > up2:
+                n2 = up2
+            if n3 < lo3:
+                n3 = lo3
+            elif n3 > up3:
+                n3 = up3
+        return (q1, q2, q3), math.sqrt(err_sq), iterations
+
     def _mirrored_start(self, start: np.ndarray, target: np.ndarray) -> np.ndarray:
         """Restart poses: start's arm shape mirrored over the top, base facing away from target."""
         q = np.empty_like(start)
@@ -651,6 +791,7 @@ class Arm:
         e = target - self.fk(q)
         err = np.linalg.norm(e, axis=1)
         mu = np.full(err.shape, 1e-4)
+        grow = np.full(err.shape, _MU_GROWTH)
         iterations = np.zeros(err.shape, dtype=int)
         active = err > tol_m
         eye = np.eye(3)
@@ -668,10 +809,11 @@ class Arm:
             q_new = np.clip(qa + delta, lo, up)
             e_new = target[idx] - self.fk(q_new)
             err_new = np.linalg.norm(e_new, axis=1)
-            better = err_new < err[idx]
+            better = err_new < err[idx] * _MIN_IMPROVEMENT
             keep = idx[better]
             q[keep], e[keep], err[keep] = q_new[better], e_new[better], err_new[better]
-            mu[idx] = np.where(better, np.maximum(mu[idx] * 0.1, 1e-12), mu[idx] * 10.0)
+            mu[idx] = np.where(better, np.maximum(mu[idx] * 0.1, 1e-12), mu[idx] * grow[idx])
+            grow[idx] = np.where(better, _MU_GROWTH, grow[idx] * grow[idx])
             iterations[idx] += 1
             active[idx] = (err[idx] > tol_m) & (mu[idx] < 1e6)
         return q, err <= tol_m, iterations, err
@@ -738,3 +880,25 @@ def _as_points(values: np.ndarray, name: str, allow_nonfinite: bool = False) -> 
     if not allow_nonfinite and not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {arr.tolist() if arr.size < 10 else arr}")
     return arr
+
+
+def _finite_point3(values: object) -> tuple[float, float, float] | None:
+    """Three finite floats from a shape-(3,) float array or a list/tuple of three floats or ints;
+    None for anything else, which then takes the general path (and its checks and errors)."""
+    if type(values) is np.ndarray:
+        if values.shape != (3,) or values.dtype.kind != "f":
+            return None
+        x, y, z = values.tolist()
+    elif type(values) in (list, tuple) and len(values) == 3:
+        x, y, z = values
+        if not (type(x) in _SCALARS and type(y) in _SCALARS and type(z) in _SCALARS):
+            return None
+    else:
+        return None
+    total = x + y + z  # inf or nan unless all are finite (or the sum overflows: general path)
+    if total - total != 0.0:
+        return None
+    return float(x), float(y), float(z)
+
+
+_SCALARS = (float, int)

@@ -1,6 +1,6 @@
 """Benchmark of arborist.kinematics: µs per call single and batched, points/s, ik_numeric accuracy.
 
-Run: python bench/bench_kinematics.py [--quick]. Prints each figure next to its target.
+Run: python bench/bench_kinematics.py [--quick | --short]. Prints each figure next to its target.
 Timings are the best of several repeats (the machine is shared), so they show what the code
 costs rather than what the neighbours are doing.
 """
@@ -42,9 +42,12 @@ def row(name: str, value: str, target: str = "") -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer repeats, smaller samples")
+    parser.add_argument("--short", action="store_true", help="a smoke run of a few seconds")
     args = parser.parse_args()
     number, repeat = (2000, 3) if args.quick else (20000, 5)
     batch = 100_000
+    if args.short:
+        number, repeat, batch = 200, 1, 5_000
 
     arm = Arm.default()
     q_all, p_all = reachable_sample(arm, batch, seed=1)
@@ -66,7 +69,7 @@ def main() -> None:
 
     _, ok = arm.ik(p_all, "up", return_mask=True)
     p_up = p_all[ok]  # every point of the ik batch must be reachable, or ik raises
-    b_repeat = 3 if args.quick else 7
+    b_repeat = 1 if args.short else 3 if args.quick else 7
     print(f"batched over {batch} points (µs per point, points/s):")
     for name, fn, count, target in (
         ("fk", lambda: arm.fk(q_all), batch, "target >= 5 M/s"),
@@ -77,7 +80,7 @@ def main() -> None:
         seconds = best_seconds(fn, 1, b_repeat)
         row(name, f"{seconds / count * 1e6:.4f} µs, {count / seconds / 1e6:.2f} M/s", target)
 
-    n_acc = 2000 if args.quick else 10_000
+    n_acc = 300 if args.short else 2000 if args.quick else 10_000
     _, p_acc = reachable_sample(arm, n_acc, seed=2)
     print(f"ik_numeric over {n_acc} reachable targets:")
     singles = []

@@ -343,6 +343,36 @@ def test_ik_numeric_reports_unreachable_targets_without_raising():
         ARM.ik_numeric([math.inf, 0.0, 0.0])
 
 
+@given(joint_angles, joint_angles, st.booleans())
+def test_ik_numeric_one_target_takes_the_batch_solvers_steps(q_true, q0, restart):
+    # the single-target path runs on floats; it must end where the batch solver does
+    p = ARM.fk(q_true)
+    single = ARM.ik_numeric(p, q0=q0, restart=restart)
+    batch = ARM.ik_numeric(p[None], q0=q0, restart=restart)
+    assert single.converged == batch.converged[0]
+    assert ARM.within_limits(single.q)
+    if single.converged:
+        assert single.error_m <= 1e-12
+        assert np.linalg.norm(ARM.fk(single.q) - p) <= 1e-12 + 1e-15
+    if single.iterations == batch.iterations[0]:
+        np.testing.assert_allclose(single.q, batch.q[0], atol=1e-9)
+        assert single.error_m == pytest.approx(batch.error_m[0], abs=1e-12)
+
+
+def test_ik_numeric_takes_lists_and_arrays_alike_and_checks_them():
+    p = ARM.fk(np.array([0.3, 0.9, 0.1]))
+    from_list = ARM.ik_numeric(p.tolist(), q0=[0.0, 0.5, 0.0])
+    from_array = ARM.ik_numeric(p, q0=np.array([0.0, 0.5, 0.0]))
+    np.testing.assert_array_equal(from_list.q, from_array.q)
+    assert from_list.iterations == from_array.iterations > 0
+    with pytest.raises(ValueError, match="finite"):
+        ARM.ik_numeric([0.2, math.nan, 0.1], q0=[0.0, 0.5, 0.0])
+    with pytest.raises(ValueError, match="q0 must be finite"):
+        ARM.ik_numeric(p, q0=[0.0, math.inf, 0.0])
+    with pytest.raises(ValueError, match="shape"):
+        ARM.ik_numeric(p, q0=[0.0, 0.5])
+
+
 # -- limits and statics ---------------------------------------------------------------------------
 
 
