@@ -3,7 +3,7 @@
 USB full-speed HID carries one 64-byte report per 1 ms frame each way: about 500 round trips/s,
 i.e. a 2000 µs budget per exchange. The host's share must stay a small fraction of that.
 
-    python bench/bench_drivers.py [--n 20000]
+    python bench/bench_drivers.py [--n 20000] [--short]
 """
 
 from __future__ import annotations
@@ -67,7 +67,9 @@ def report(name: str, us: float) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=20000, help="calls per measurement")
-    n = parser.parse_args().n
+    parser.add_argument("--short", action="store_true", help="a smoke run of a few seconds")
+    args = parser.parse_args()
+    n = 1000 if args.short else args.n
     description = RobotDescription.default()
     print(
         f"target <= {TARGET_US} µs per exchange; USB HID ~{USB_ROUND_TRIPS_PER_S:.0f} round "
@@ -108,7 +110,7 @@ def main() -> None:
         f"(1 kHz firmware, a status poll every 5 ms)"
     )
     sim.close()
-    background_polling(q)
+    background_polling(q, 0.3 if args.short else 2.0)
 
 
 def background_polling(q, seconds: float = 2.0) -> None:

@@ -50,7 +50,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim-seconds", type=float, default=60.0)
     parser.add_argument("--exchanges", type=int, default=500_000)
+    parser.add_argument("--short", action="store_true", help="a smoke run of a few seconds")
     args = parser.parse_args()
+    if args.short:
+        args.sim_seconds, args.exchanges = 2.0, 20_000
     factor = realtime_factor(args.sim_seconds)
     rate = exchanges_per_second(args.exchanges)
     print(f"firmware+plant: {factor:,.0f}x real time (target >= {SIM_TARGET_X:,.0f}x)")

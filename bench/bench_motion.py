@@ -1,11 +1,12 @@
 """Benchmark of arborist.motion: cost of building and sampling each trajectory type.
 
-Run: python bench/bench_motion.py. Prints µs per construction and ns per sampled time point
-(10 000 times per sample call), best of several repeats.
+Run: python bench/bench_motion.py [--short]. Prints µs per construction and ns per sampled time
+point (10 000 times per sample call), best of several repeats.
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable
 
@@ -27,6 +28,10 @@ def best_seconds(fn: Callable[[], object], number: int, repeat: int = 5) -> floa
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--short", action="store_true", help="a smoke run: one repeat, fewer calls")
+    short = parser.parse_args().short
+    builds, samples, repeat = (10, 2, 1) if short else (200, 20, 5)
     arm = Arm.default()
     robot = arm.robot
     q0, qf = arm.home_rad, np.array([0.8, 1.2, -0.4])
@@ -47,8 +52,8 @@ def main() -> None:
     print(f"  {'trajectory':<36} {'build µs':>10} {'sample ns/point':>16}")
     for name, build in builders.items():
         traj = build()
-        t_build = best_seconds(build, 200)
-        t_sample = best_seconds(lambda traj=traj: traj.sample(times), 20)
+        t_build = best_seconds(build, builds, repeat)
+        t_sample = best_seconds(lambda traj=traj: traj.sample(times), samples, repeat)
         print(f"  {name:<36} {t_build * 1e6:>10.1f} {t_sample / len(times) * 1e9:>16.1f}")
 
 

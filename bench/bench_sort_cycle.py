@@ -6,7 +6,7 @@ rest-to-rest moves at the joints' velocity and acceleration limits (trapezoidal 
 time that is not motion and cannot be shortened by moving faster: the gripper's travel (close and
 open) and the weighing window (settling and averaging). Target: cycle <= 1.3x fastest.
 
-    python bench/bench_sort_cycle.py [--seeds 0 1 2]
+    python bench/bench_sort_cycle.py [--seeds 0 1 2] [--short]
 """
 
 from __future__ import annotations
@@ -79,7 +79,10 @@ def one_run(seed: int) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--short", action="store_true", help="a smoke run: seed 0 only")
     args = parser.parse_args()
+    if args.short:
+        args.seeds = [0]
     print("sort cycle per object, robot time (sim, missions/sort.yaml)")
     print(f"{'seed':>4} {'objects':>7} {'cycle s':>8} {'fastest s':>9} {'ratio':>6} "
           f"{'moves s':>8} {'fastest moves s':>15}")  # fmt: skip

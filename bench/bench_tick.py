@@ -1,6 +1,6 @@
 """Tree tick overhead of the sort mission on the mock device (target <= 50 µs per tick).
 
-    python bench/bench_tick.py [MISSION] [--runs N] [--device mock|sim]
+    python bench/bench_tick.py [MISSION] [--runs N] [--device mock|sim] [--short]
 
 Runs the whole mission (default missions/sort.yaml) through the engine's public run API,
 MissionRun, as `arborist run` does, and times every tick. A tick's time splits into:
@@ -101,7 +101,10 @@ def main() -> None:
     parser.add_argument("mission", nargs="?", type=Path, default=ROOT / "missions/sort.yaml")
     parser.add_argument("--runs", type=int, default=5, help="whole missions, seeds 0..N-1")
     parser.add_argument("--device", default="mock", choices=("mock", "sim"))
+    parser.add_argument("--short", action="store_true", help="a smoke run: one run")
     args = parser.parse_args()
+    if args.short:
+        args.runs = 1
     samples = bench(args.mission, args.runs, args.device)
     print(
         f"mission: {args.mission} on '{args.device}', {args.runs} runs, "

@@ -8,7 +8,7 @@ the move, worst joint and move) and settling time after each trajectory ends (s,
 stays within 0.003 rad, two encoder ticks, of the final pose; worst move). The tuned schedule comes
 from `tune_schedule` with the default classes and budget, run first (its time is printed too).
 
-    python bench/bench_tuning.py [--budget N] [--seed N]
+    python bench/bench_tuning.py [--budget N] [--seed N] [--short]
 """
 
 from __future__ import annotations
@@ -89,7 +89,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", type=int, default=DEFAULT_BUDGET)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--short", action="store_true", help="a smoke run: budget 2, no payload")
     args = parser.parse_args()
+    if args.short:
+        args.budget = 2
 
     description = RobotDescription.default()
     started = time.perf_counter()
@@ -107,7 +110,7 @@ def main() -> None:
     )
     rows = []
     started = time.perf_counter()
-    for payload_g in (0.0, 200.0):
+    for payload_g in (0.0,) if args.short else (0.0, 200.0):
         entry = select_entry(tuned, payload_g)
         tuned_gains = tuple(
             np.array([getattr(g, k) for g in entry.gains]) for k in ("kp", "ki", "kd")

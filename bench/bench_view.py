@@ -1,7 +1,7 @@
 """Benchmark of the live view: scene updates per second, and the control loop with the view on/off.
 
     python bench/bench_view.py [--seconds 3] [--rounds 15] [--loop-seconds 0.5] [--rate 60]
-                               [--device mock|sim] [--no-browser] [--scene-here]
+                               [--device mock|sim] [--no-browser] [--scene-here] [--short]
 
 1. Scene updates/s sustained: a real meshcat server (and, when chromium is installed, a headless
    browser connected to it, so every command also goes out over the websocket); each update moves
@@ -297,7 +297,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--scene-here", action="store_true", help="run the Scene in this process (comparison)"
     )
+    parser.add_argument("--short", action="store_true", help="a smoke run of a few seconds")
     args = parser.parse_args(argv)
+    if args.short:
+        args.seconds, args.loop_seconds, args.rounds = 0.5, 0.1, 2
     description = RobotDescription.default()
     device = args.device
     if device is None:
