@@ -10,6 +10,10 @@ PYTHONDONTWRITEBYTECODE, which would add the compiling of every module (~0.07 s)
 the children run without it after one warm-up run that writes the caches.
 Also prints the heavy modules each command imported (numpy, OpenCV, scipy, py_trees, ...), read
 from `python -X importtime`, so a regression shows which import came back.
+
+Then YAML parsing in this process: `parse_yaml` with libyaml's C parser (`FAST_LOADER`) against
+PyYAML's pure-Python loader, on the shipped mission, robot, world and camera files and on a
+generated 10 000-node mission (1000 with --short), interleaved, best of the repeats.
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+from arborist import yamlsource
 
 ROOT = Path(__file__).resolve().parents[1]
 HEAVY = ("numpy", "cv2", "scipy", "scipy.optimize", "py_trees", "meshcat", "matplotlib", "yaml")
@@ -100,6 +106,55 @@ def main() -> None:
         print(line)
         if importtime_args is not None:
             print(f"    heavy imports: {', '.join(heavy_imports(importtime_args)) or 'none'}")
+    yaml_figures(args.short)
+
+
+def big_mission(nodes: int) -> str:
+    """A valid-looking mission text with `nodes` leaves under one sequence."""
+    lines = ["name: big", "tree:", "  sequence:"]
+    lines += [f"    - wait: {{name: step {i}, seconds: 0.{i % 10}}}" for i in range(nodes)]
+    return "\n".join(lines) + "\n"
+
+
+def parse_ms(texts: list[str], loader: type | None, repeats: int) -> float:
+    """Best time to parse all texts with that FAST_LOADER (None: pure Python), ms."""
+    saved, yamlsource.FAST_LOADER = yamlsource.FAST_LOADER, loader
+    try:
+        best = float("inf")
+        for _ in range(repeats):
+            start = time.perf_counter()
+            for text in texts:
+                yamlsource.parse_yaml(text)
+            best = min(best, (time.perf_counter() - start) * 1000.0)
+        return best
+    finally:
+        yamlsource.FAST_LOADER = saved
+
+
+def yaml_figures(short: bool) -> None:
+    """C parser against pure Python on the shipped files and a big mission, interleaved."""
+    fast = yamlsource.fast_loader_class()
+    if fast is None:
+        print("YAML: PyYAML has no libyaml here; every file is parsed in pure Python")
+        return
+    files = sorted((ROOT / "missions").rglob("*.yaml")) + sorted(
+        (ROOT / "arborist" / "data").glob("*.yaml")
+    )
+    nodes = 1000 if short else 10_000
+    cases = {
+        f"{len(files)} shipped YAML files": [f.read_text(encoding="utf-8") for f in files],
+        f"a {nodes}-node mission": [big_mission(nodes)],
+    }
+    print("YAML parsing (parse_yaml, values and marks), best of interleaved repeats")
+    for name, texts in cases.items():
+        pure = c_parser = float("inf")
+        for _ in range(2 if short else 5):
+            pure = min(pure, parse_ms(texts, None, 1))
+            c_parser = min(c_parser, parse_ms(texts, fast, 1))
+        print(
+            f"  {name:<30} pure Python {pure:8.1f} ms  C parser {c_parser:8.1f} ms  "
+            f"{pure / c_parser:4.1f}x faster"
+        )
 
 
 if __name__ == "__main__":
