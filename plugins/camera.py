@@ -17,7 +17,7 @@ from __future__ import annotations
 import stat
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,12 +26,13 @@ from arborist.vision import (
     BUILTIN_COLOURS,
     CalibrationError,
     ColourRange,
-    Detector,
     VisionError,
     colour_from_mapping,
     load_calibration,
-    open_camera,
 )
+
+if TYPE_CHECKING:  # OpenCV's Detector and sources are imported when a run first uses them
+    from arborist.vision import Detector
 
 __all__ = ["CAMERA", "CameraRig", "check_camera"]
 
@@ -140,6 +141,8 @@ class CameraRig:
     def read(self) -> np.ndarray:
         """The next BGR frame (the sim camera renders the run's world as it is now)."""
         if self._camera is None:
+            from arborist.vision import open_camera
+
             world = self.context.resources.get("world") if self.context is not None else None
             self._camera = open_camera(
                 self.source, world=world, camera_file=self.model_path, seed=self.seed
@@ -150,6 +153,8 @@ class CameraRig:
         self, colours: list[str] | None = None, *, object_height_m: float = 0.03
     ) -> Detector:
         """A Detector for these colours (default: all), limited to the world's workspace."""
+        from arborist.vision import Detector
+
         known = {c.name: c for c in self.colours}
         # a colour named twice is looked for once (the detector wants unique names)
         chosen = [known[c] for c in dict.fromkeys(colours)] if colours else list(self.colours)
