@@ -16,15 +16,24 @@ class attributes, and reaches the robot through `self.context`:
 
 The mission loader validates the YAML parameters against the declarations before the node is
 built, so inside the lifecycle methods every parameter already has the right type and range.
+
+A node that commands a device lists it in `resources` (`("arm", "gripper")`): it holds them
+while it runs (a second claimant fails with `resource_busy`), and when it is halted (stopped
+while running, new status INVALID) the base class stops what it started before `terminate()`
+runs (`halt()`: the arm holds its measured pose with no velocity feed-forward, the gripper goes
+back to its state before the node began). A node lists the reason codes it can fail with in
+`failure_codes` and fails through `self.fail(text, code=...)`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import py_trees
+from arborist.behaviours.failures import GENERIC, next_stamp
 from arborist.behaviours.params import REQUIRED, Input, Output, Param, Port, check_type
+from arborist.behaviours.resources import ARM, BUSY, GRIPPER
 from py_trees.common import Access, Status
 
 if TYPE_CHECKING:
@@ -37,6 +46,12 @@ class _Declared:
     """Shared machinery: declarations gathered per class, validated params, blackboard ports."""
 
     type_name: ClassVar[str] = ""
+    resources: ClassVar[tuple[str, ...]] = ()
+    """What the node commands: "arm", "gripper", "camera" or a plugin's own resource."""
+    failure_codes: ClassVar[tuple[str, ...]] = ()
+    """The reason codes `fail(..., code=)` may give besides the generic "failed"."""
+    failure_code: str | None = None
+    failure_stamp: int = 0
     declared_params: ClassVar[dict[str, Param]] = {}
     declared_inputs: ClassVar[dict[str, Input]] = {}
     declared_outputs: ClassVar[dict[str, Output]] = {}
@@ -57,11 +72,39 @@ class _Declared:
         cls.declared_params = params
         cls.declared_inputs = inputs
         cls.declared_outputs = outputs
+        # A subclass adds to what its bases command and fail with (MotionSkill: "arm").
+        cls.resources = _union(cls, "resources")
+        cls.failure_codes = _union(cls, "failure_codes")
 
     @classmethod
     def ports(cls) -> dict[str, Port]:
         """Inputs and outputs by parameter name."""
         return {**cls.declared_inputs, **cls.declared_outputs}
+
+    @classmethod
+    def possible_failures(cls, params: Mapping[str, Any] | None = None) -> frozenset[str]:
+        """Every reason code this node can fail with, given its mission parameters."""
+        codes = {GENERIC, *cls.failure_codes}
+        if cls.resources:
+            codes.add(BUSY)
+        return frozenset(codes)
+
+    def record_failure(self, code: str) -> None:
+        """Note why this node fails (stamped, for `recover:`); an undeclared code is a bug."""
+        if code not in self.possible_failures(self.params):
+            declared = ", ".join(sorted(self.possible_failures(self.params)))
+            raise ValueError(
+                f"node '{self.name}' ({self.type_name}): failure code '{code}' is not declared "
+                f"in {type(self).__name__}.failure_codes (it can fail with: {declared})"
+            )
+        self.failure_code = code
+        self.failure_stamp = next_stamp()
+
+    def fail(self, reason: str, *, code: str = GENERIC) -> Status:
+        """Say why (the run report's reason) and with which code; returns FAILURE."""
+        self.feedback_message = reason
+        self.record_failure(code)
+        return Status.FAILURE
 
     def _bind(
         self,
@@ -150,6 +193,15 @@ class _Declared:
         return self.blackboard.exists(self.keys[port])
 
 
+def _union(cls: type, attribute: str) -> tuple[str, ...]:
+    """The names `attribute` lists on cls and its bases, bases first, without repeats."""
+    names: dict[str, None] = {}
+    for klass in reversed(cls.__mro__):
+        for name in vars(klass).get(attribute, ()):
+            names[name] = None
+    return tuple(names)
+
+
 class Node(_Declared, py_trees.behaviour.Behaviour):
     """Base class of a leaf node; implement update() and, as needed, initialise/terminate/setup.
 
@@ -167,6 +219,74 @@ class Node(_Declared, py_trees.behaviour.Behaviour):
     ):
         super().__init__(name or self.type_name or type(self).__name__)
         self._bind(params, keys, context)
+        self._gripper_safe: str | None = None
+
+    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
+        """py_trees' tick, with the node's resources claimed when it starts."""
+        if self.status != Status.RUNNING:
+            self.failure_code, self.failure_stamp = None, 0
+            problem = self._claim()
+            if problem is not None:
+                self.fail(problem, code=BUSY)
+                self.stop(Status.FAILURE)
+                yield self
+                return
+        yield from super().tick()
+
+    def stop(self, new_status: Status) -> None:
+        """py_trees' stop: a halted node first stops its devices; resources are released."""
+        try:
+            if new_status == Status.INVALID and self.status == Status.RUNNING:
+                self.halt()
+            elif new_status == Status.FAILURE and self.failure_code is None:
+                self.record_failure(GENERIC)
+            super().stop(new_status)
+        finally:
+            self._release()
+
+    def halt(self) -> None:
+        """Stop what this node started; runs when it is halted, before terminate().
+
+        The default acts on the declared resources: "arm" holds the measured pose with zero
+        velocity feed-forward (Robot.stop), "gripper" is sent back to the state it was last
+        commanded to before this node started. Override it for a plugin's own resource (and
+        call super().halt()).
+        """
+        robot = getattr(self._context, "robot", None)
+        if robot is None:
+            return
+        if ARM in self.resources:
+            robot.stop()
+        if GRIPPER in self.resources:
+            self._restore_gripper(robot)
+
+    def _claim(self) -> str | None:
+        owners = getattr(self._context, "owners", None)
+        if owners is None or not self.resources:
+            return None
+        problem = owners.claim(self, self.resources)
+        if problem is None and GRIPPER in self.resources:
+            self._gripper_safe = _last_gripper_command(self._context.robot)
+        return problem
+
+    def _release(self) -> None:
+        owners = getattr(self._context, "owners", None)
+        if owners is not None:
+            owners.release(self)
+
+    def _restore_gripper(self, robot: Any) -> None:
+        safe = self._gripper_safe
+        if safe is None or _last_gripper_command(robot) == safe:
+            return
+        robot.open_gripper() if safe == "open_gripper" else robot.close_gripper()
+
+
+def _last_gripper_command(robot: Any) -> str | None:
+    """'open_gripper' / 'close_gripper': the robot's newest gripper command, or None."""
+    for command in reversed(getattr(robot, "commands", ())):
+        if command.name in ("open_gripper", "close_gripper"):
+            return command.name
+    return None
 
 
 class DecoratorNode(_Declared, py_trees.decorators.Decorator):
@@ -183,6 +303,12 @@ class DecoratorNode(_Declared, py_trees.decorators.Decorator):
     ):
         super().__init__(name=name or self.type_name or type(self).__name__, child=child)
         self._bind(params, keys, context)
+
+    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
+        """py_trees' tick; a fresh start forgets the previous failure's code."""
+        if self.status != Status.RUNNING:
+            self.failure_code, self.failure_stamp = None, 0
+        yield from super().tick()
 
 
 NODE_BASES: tuple[type, ...] = (Node, DecoratorNode)

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
+from arborist.behaviours.failures import GENERIC
 from arborist.behaviours.node import Node
 from arborist.behaviours.params import Param
 from py_trees.common import Status
@@ -17,11 +21,16 @@ class Succeed(Node):
 
 
 class Fail(Node):
-    """Fail at once; `reason` becomes the failure reason in the run report."""
+    """Fail at once; `reason` becomes the failure reason in the run report, `code` its code."""
 
     type_name = "fail"
     reason = Param(str, "failed on purpose", doc="why, for the run report")
+    code = Param(str, GENERIC, doc="the reason code, for `recover:` (lower_snake_case)")
+
+    @classmethod
+    def possible_failures(cls, params: Mapping[str, Any] | None = None) -> frozenset[str]:
+        code = (params or {}).get("code", GENERIC)
+        return frozenset({GENERIC, code})
 
     def update(self) -> Status:
-        self.feedback_message = self.reason
-        return Status.FAILURE
+        return self.fail(self.reason, code=self.code)

@@ -6,6 +6,7 @@ advance with simulated time and on the real board with the wall clock.
 
 from __future__ import annotations
 
+from arborist.behaviours.failures import TIMEOUT
 from arborist.behaviours.node import DecoratorNode, Node
 from arborist.behaviours.params import Param
 from py_trees.common import Status
@@ -30,9 +31,13 @@ class Wait(Node):
 
 
 class Timeout(DecoratorNode):
-    """Fail (and stop the child) if the child is still running after `seconds` of robot time."""
+    """Fail (and halt the child) if the child is still running after `seconds` of robot time.
+
+    The failure's code is `timeout`; a halted child stops what it commands (the arm holds).
+    """
 
     type_name = "timeout"
+    failure_codes = (TIMEOUT,)
     seconds = Param(float, unit="s", minimum=0.0, doc="time allowed to the child, robot time")
 
     def initialise(self) -> None:
@@ -43,6 +48,5 @@ class Timeout(DecoratorNode):
         status = self.decorated.status
         if status == Status.RUNNING and self.context.now() >= self.deadline_s:
             self.decorated.stop(Status.INVALID)
-            self.feedback_message = f"timed out after {self.seconds:g} s"
-            return Status.FAILURE
+            return self.fail(f"timed out after {self.seconds:g} s", code=TIMEOUT)
         return status

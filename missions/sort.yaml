@@ -19,10 +19,16 @@ sorting:
     - {colour: blue, weight: heavy, bin: bin-blue-heavy}
 subtrees:
   # Find the object again (it may have moved), go down to it and close the gripper on it;
-  # a missed grasp or an object that slips on the way up is retried from a fresh look.
+  # a missed grasp, an object dropped on the way up, one not found where it was or out of reach
+  # is tried again from a fresh look, three tries in all; any other failure ends this object.
   pick:
-    retry:
+    recover:
       attempts: 3
+      on:
+        grasp_missed: retry(2)
+        dropped: retry(2)
+        not_found: retry(2)
+        unreachable: retry(2)
       child:
         sequence:
           name: Pick up

@@ -17,6 +17,8 @@ class Approach(MotionSkill):
     """
 
     type_name = "approach"
+    resources = ("arm", "gripper")
+    failure_codes = ("unreachable",)
     hover_m = Param(float, 0.05, unit="m", minimum=0.0, maximum=0.2, doc="clearance above it")
     elbow = Param(str, "up", choices=("up", "down"), doc="elbow branch of the IK")
     target = Input(dict, doc="the object to approach")
@@ -36,10 +38,10 @@ class Approach(MotionSkill):
 
     def update(self) -> Status:
         if self.problem:
-            return self.fail(self.problem, self.target)
+            return self.fail(self.problem, self.target, code="unreachable")
         state = self.follow()
         if state.failed:
-            return self.fail(state.reason, self.target)
+            return self.fail(state.reason, self.target, code="not_settled")
         if state.done:
             self.feedback_message = f"at {self.target.get('id')}"
             return Status.SUCCESS

@@ -16,6 +16,7 @@ class Detect(Skill):
     """
 
     type_name = "detect"
+    failure_codes = ("unknown_colour", "not_found")
     colours = Param(
         list[str], [], doc="colours to look for (default: every colour the camera knows)"
     )
@@ -27,12 +28,15 @@ class Detect(Skill):
     def update(self) -> Status:
         problem = self.missing("camera")
         if problem:
-            return self.fail(problem)
+            return self.fail(problem, code="config")
         rig = self.context.resource("camera")
         known = {c.name for c in rig.colours}
         unknown = [c for c in self.colours if c not in known]
         if unknown:
-            return self.fail(f"the camera knows no colour(s) {unknown}; it knows {sorted(known)}")
+            return self.fail(
+                f"the camera knows no colour(s) {unknown}; it knows {sorted(known)}",
+                code="unknown_colour",
+            )
         detector = rig.detector(self.colours or None, object_height_m=self.object_height_m)
         found = detector.detect(rig.read())
         found.sort(key=lambda d: (round(float(d.position_m[0]), 3), float(d.position_m[1])))
@@ -53,7 +57,8 @@ class Detect(Skill):
         )
         if len(objects) < self.min_objects:
             return self.fail(
-                f"found {len(objects)} object(s), expected at least {self.min_objects}"
+                f"found {len(objects)} object(s), expected at least {self.min_objects}",
+                code="not_found",
             )
         return Status.SUCCESS
 

@@ -13,6 +13,8 @@ class Grasp(Skill):
     """
 
     type_name = "grasp"
+    resources = ("gripper",)
+    failure_codes = ("grasp_missed",)
     min_opening = Param(
         float,
         0.1,
@@ -38,6 +40,7 @@ class Grasp(Skill):
                 f"grasp missed: the jaw closed fully "
                 f"(opening {opening:.2f} < {self.min_opening:g})",
                 self.target,
+                code="grasp_missed",
             )
         self.feedback_message = f"holding {self.target.get('id')} (jaw opening {opening:.2f})"
         return Status.SUCCESS

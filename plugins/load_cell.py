@@ -20,6 +20,7 @@ class PoseMeasurement(MotionSkill):
     window (returning a failure Status to stop).
     """
 
+    failure_codes = ("bad_pose",)
     pose_deg = Param(list[float], DEFAULT_POSE_DEG, unit="deg", doc="the weighing pose")
     settle_s = Param(float, 0.25, unit="s", minimum=0.0, maximum=5.0,
                      doc="wait after arriving, for the load cells to settle")  # fmt: skip
@@ -52,12 +53,12 @@ class PoseMeasurement(MotionSkill):
 
     def update(self) -> Status:
         if self.problem:
-            return self.fail(self.problem, self._target())
+            return self.fail(self.problem, self._target(), code="bad_pose")
         now = self.context.now()
         if self.phase == "moving":
             state = self.follow()
             if state.failed:
-                return self.fail(state.reason, self._target())
+                return self.fail(state.reason, self._target(), code="not_settled")
             if not state.done:
                 return Status.RUNNING
             self.phase, self.window_start_s = "settling", now + self.settle_s

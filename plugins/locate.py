@@ -15,6 +15,7 @@ class Locate(Skill):
     """
 
     type_name = "locate"
+    failure_codes = ("not_found",)
     search_radius_m = Param(float, 0.05, unit="m", minimum=0.001, maximum=0.5,
                             doc="how far from its last position the object may be")  # fmt: skip
     object_height_m = Param(float, 0.03, unit="m", minimum=0.001, maximum=0.2,
@@ -25,7 +26,7 @@ class Locate(Skill):
     def update(self) -> Status:
         problem = self.missing("camera")
         if problem:
-            return self.fail(problem, self.target)
+            return self.fail(problem, self.target, code="config")
         target = dict(self.target)
         last = grasp_point(target, f"node '{self.name}'")
         colour = target.get("colour")
@@ -42,6 +43,7 @@ class Locate(Skill):
                 f"object not found: no {colour} object within {self.search_radius_m * 100:g} cm "
                 f"of ({last[0]:.3f}, {last[1]:.3f}) m",
                 target,
+                code="not_found",
             )
         x, y = (float(v) for v in best.position_m[:2])
         target["position_m"] = [x, y, float(last[2])]

@@ -20,6 +20,8 @@ class Place(MotionSkill):
     """
 
     type_name = "place"
+    resources = ("arm", "gripper")
+    failure_codes = ("no_bin", "dropped", "misplaced", "no_gains")
     clearance_m = Param(float, 0.08, unit="m", minimum=0.0, maximum=0.4,
                         doc="height the tool rises to first if it is lower")  # fmt: skip
     above_m = Param(float, 0.02, unit="m", minimum=0.0, maximum=0.2,
@@ -61,11 +63,11 @@ class Place(MotionSkill):
     def update(self) -> Status:
         target = self.target
         if self.problem:
-            return self.fail(self.problem, target)
+            return self.fail(self.problem, target, code="no_bin")
         if self.phase == "moving":
             state = self.follow()
             if state.failed:
-                return self.fail(state.reason, target)
+                return self.fail(state.reason, target, code="not_settled")
             if not state.done:
                 self.feedback_message = f"carrying {object_id(target)} to {self.bin_name}"
                 return Status.RUNNING
@@ -76,6 +78,7 @@ class Place(MotionSkill):
                     f"object dropped: nothing held on arrival at {self.bin_name} "
                     f"(jaw opening {opening:.2f})",
                     target,
+                    code="dropped",
                 )
             self.released_at_m = self.tool_m().tolist()
             self.context.robot.open_gripper()
@@ -99,7 +102,9 @@ class Place(MotionSkill):
         released = [e for e in cell.events[self.events_before :] if e.kind == "released"]
         if not released:
             self.context.report.done(oid, placed=False, bin=None, released_at_m=self.released_at_m)
-            return self.fail(f"object dropped: nothing was released over {self.bin_name}", target)
+            return self.fail(
+                f"object dropped: nothing was released over {self.bin_name}", target, code="dropped"
+            )
         event = released[-1]
         landed = event.detail.get("bin")
         placed = landed == self.bin_name
@@ -108,6 +113,10 @@ class Place(MotionSkill):
             object=event.object, reason="" if placed else f"landed in {landed or 'no bin'}",
         )  # fmt: skip
         if not placed:
-            return self.fail(f"released over {landed or 'the table'}, not {self.bin_name}", target)
+            return self.fail(
+                f"released over {landed or 'the table'}, not {self.bin_name}",
+                target,
+                code="misplaced",
+            )
         self.feedback_message = f"{oid} placed in {self.bin_name}"
         return Status.SUCCESS

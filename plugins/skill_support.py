@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 from arborist.behaviours import Node, Status
+from arborist.behaviours.failures import GENERIC
 
 __all__ = ["MotionSkill", "Skill", "grasp_point", "object_id"]
 
@@ -31,25 +32,43 @@ def grasp_point(target: dict[str, Any], where: str) -> np.ndarray:
 
 
 class Skill(Node):
-    """A robot skill: a leaf node with helpers for the run report and the simulated cell."""
+    """A robot skill: a leaf node with helpers for the run report and the simulated cell.
 
-    def fail(self, reason: str, target: dict[str, Any] | None = None, **fields: Any) -> Status:
-        """Record a failure and return FAILURE.
+    Every skill can fail with `config` (a mission section it needs is missing).
+    """
+
+    failure_codes = ("config",)
+
+    def fail(
+        self,
+        reason: str,
+        target: dict[str, Any] | None = None,
+        *,
+        code: str = GENERIC,
+        **fields: Any,
+    ) -> Status:
+        """Record a failure with its reason code (one of the class's `failure_codes`) and
+        return FAILURE.
 
         With a target, the failure goes on the object's report entry (a retry failing the same
         way counts `attempts` on the previous entry) and its `done` stage says placed: false
         with this (latest) reason; a later successful place overwrites both.
         """
-        self.feedback_message = reason
+        super().fail(reason, code=code)
         if target is not None:
             oid = object_id(target)
             failures = self.context.report.object(oid)["failures"]
             last = failures[-1] if failures else None
-            if last is not None and last["reason"] == reason and last.get("node") == self.name:
+            if (
+                last is not None
+                and last["reason"] == reason
+                and last.get("node") == self.name
+                and last.get("code") == code
+            ):
                 last["attempts"] = last.get("attempts", 1) + 1  # a retry failing the same way
             else:
-                self.context.report.failed(oid, reason, node=self.name, **fields)
-            self.context.report.done(oid, placed=False, reason=reason)
+                self.context.report.failed(oid, reason, code=code, node=self.name, **fields)
+            self.context.report.done(oid, placed=False, reason=reason, code=code)
         else:
             self.context.log(reason, level="warning", node=self.name)
         return Status.FAILURE
@@ -83,7 +102,7 @@ class Skill(Node):
         try:
             entry = apply_for_payload(self.context.robot, mass_g)
         except GainScheduleError as error:
-            return self.fail(f"no gains for this payload: {error}", target)
+            return self.fail(f"no gains for this payload: {error}", target, code="no_gains")
         if target is not None:
             self.context.report.object(object_id(target))["gains"] = entry
         return Status.SUCCESS
@@ -101,7 +120,14 @@ class Skill(Node):
 
 
 class MotionSkill(Skill):
-    """A skill that moves the arm: plan with `start_motion`, then `follow()` each tick."""
+    """A skill that moves the arm: plan with `start_motion`, then `follow()` each tick.
+
+    It commands the arm (`resources`), so a halt holds the arm where it is; a motion that does
+    not settle fails with `not_settled`.
+    """
+
+    resources = ("arm",)
+    failure_codes = ("not_settled",)
 
     def start_motion(self, waypoints_rad: list[np.ndarray], **settle: Any) -> None:
         """Plan the fastest chain of moves through the waypoints from the present pose."""

@@ -21,6 +21,7 @@ class Track(MotionSkill):
     """
 
     type_name = "track"
+    failure_codes = ("lost", "unreachable")
     duration_s = Param(float, 5.0, unit="s", minimum=0.1, maximum=600.0, doc="how long to follow")
     hover_m = Param(float, 0.05, unit="m", minimum=0.0, maximum=0.2, doc="height above it")
     camera_hz = Param(float, 20.0, unit="Hz", minimum=1.0, maximum=100.0, doc="frame rate")
@@ -65,7 +66,7 @@ class Track(MotionSkill):
 
     def update(self) -> Status:
         if self.problem:
-            return self.fail(self.problem, self.target)
+            return self.fail(self.problem, self.target, code="config")
         now = self.context.now()
         target = self.target
         self._look(now)
@@ -73,7 +74,9 @@ class Track(MotionSkill):
         if track is None:
             if now - self.begin_s > 0.5:
                 return self.fail(
-                    f"lost {object_id(target)}: no track near where it was seen", target
+                    f"lost {object_id(target)}: no track near where it was seen",
+                    target,
+                    code="lost",
                 )
             return Status.RUNNING
         ahead_s = now - self.frame_s + self.lookahead_s
@@ -82,7 +85,7 @@ class Track(MotionSkill):
         try:
             q_goal = self.ik(goal)
         except UnreachableError as error:
-            return self.fail(f"the object moved out of reach: {error}", target)
+            return self.fail(f"the object moved out of reach: {error}", target, code="unreachable")
         v = np.array([track.velocity_m_s[0], track.velocity_m_s[1], 0.0])
         qd = np.asarray(self.context.arm.joint_velocity(q_goal, v), dtype=float)
         dt = max(now - self.last_s, 1e-3)

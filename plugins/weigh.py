@@ -22,6 +22,7 @@ class Weigh(PoseMeasurement):
     """
 
     type_name = "weigh"
+    failure_codes = ("dropped", "bad_tare", "cannot_weigh", "no_weight_class", "no_gains")
     min_opening = Param(float, 0.1, minimum=0.0, maximum=1.0,
                         doc="jaw opening below which nothing is held")  # fmt: skip
     target = Input(dict, doc="the held object")
@@ -34,6 +35,7 @@ class Weigh(PoseMeasurement):
             return self.fail(
                 f"object dropped: the jaw closed fully (opening {opening:.2f}) before weighing",
                 self.target,
+                code="dropped",
             )
         tare_pose = np.asarray(self.tare_in["pose_rad"], dtype=float)
         if tare_pose.shape != (3,) or np.abs(tare_pose - self.pose_rad).max() > 1e-6:
@@ -41,6 +43,7 @@ class Weigh(PoseMeasurement):
                 f"the tare was taken at {np.degrees(tare_pose).round(2).tolist()} deg, "
                 f"not at the weighing pose {list(self.pose_deg)} deg",
                 self.target,
+                code="bad_tare",
             )
         return None
 
@@ -54,7 +57,7 @@ class Weigh(PoseMeasurement):
                 classes=rules.classes if rules is not None else None,
             )  # fmt: skip
         except WeighingError as error:
-            return self.fail(f"cannot weigh: {error}", target)
+            return self.fail(f"cannot weigh: {error}", target, code="cannot_weigh")
         target["mass_g"] = round(weight.mass_g, 2)
         target["weight_class"] = weight.weight_class
         self.context.report.measured(
@@ -66,5 +69,7 @@ class Weigh(PoseMeasurement):
             f"{object_id(target)}: {weight.mass_g:.1f} g ({weight.weight_class})"
         )
         if weight.weight_class is None and rules is not None:
-            return self.fail(f"mass {weight.mass_g:.1f} g is in no weight class", target)
+            return self.fail(
+                f"mass {weight.mass_g:.1f} g is in no weight class", target, code="no_weight_class"
+            )
         return self.schedule_gains(weight.mass_g, target)

@@ -124,6 +124,16 @@ def test_an_object_taken_away_is_not_found(fault_run):
     assert "not found" in entry["done"]["reason"]
 
 
+def test_the_report_lists_the_failure_codes_per_object(fault_run):
+    objects = by_truth(fault_run)
+    assert objects["blue-light"]["codes"] == ["grasp_missed", "not_found"]
+    assert [f["code"] for f in objects["blue-light"]["failures"]] == ["grasp_missed", "not_found"]
+    assert objects["blue-heavy"]["codes"] == ["unreachable"]
+    assert objects["red-light"]["codes"] == ["unknown_colour"]
+    assert "dropped" in objects["yellow-light"]["codes"]
+    assert objects["green-light"]["codes"] == []
+
+
 def test_an_object_out_of_reach_fails_with_the_kinematics_reason(fault_run):
     h = fault_run
     entry = by_truth(h)["blue-heavy"]

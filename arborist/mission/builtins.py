@@ -14,7 +14,9 @@ from py_trees import composites, decorators
 from py_trees.common import OneShotPolicy, ParallelPolicy, Status
 
 from arborist.behaviours.blackboard import OPERATORS, compare
+from arborist.behaviours.failures import GENERIC
 from arborist.behaviours.params import Input, Output, Param
+from arborist.behaviours.recover import Recover
 from arborist.mission.errors import Scope
 from arborist.mission.types import Kind, NodeSpec, NodeType
 
@@ -35,6 +37,7 @@ def _type(
     inputs: dict[str, Input] | None = None,
     outputs: dict[str, Output] | None = None,
     check: Any = None,
+    own_failures: frozenset[str] = frozenset({GENERIC}),
 ) -> NodeType:
     return NodeType(
         name=name,
@@ -47,6 +50,7 @@ def _type(
         plugin=PLUGIN,
         source=f"py_trees / {__name__}",
         check=check,
+        own_failures=own_failures,
     )
 
 
@@ -95,6 +99,10 @@ def _eternal_guard(name, params, keys, children, context):
     return decorators.EternalGuard(
         name=name, child=children[0], condition=condition, blackboard_keys=[key]
     )
+
+
+def _recover(name, params, keys, children, context):
+    return Recover(name, children[0], params["on"], children[1:], params["attempts"])
 
 
 def _decorator(cls: type) -> Any:
@@ -164,6 +172,18 @@ def builtin_types() -> list[NodeType]:
                 name=name, child=children[0], num_failures=params["attempts"]
             ),
             _params(Param(int, 3, minimum=1, doc="tries before failing", name="attempts")),
+        ),
+        _type(
+            "recover",
+            "Run the child; on failure act on its reason code: retry(N), skip, fail or a node.",
+            "decorator",
+            _recover,
+            _params(
+                Param(
+                    int, 0, minimum=0, doc="tries of the child in all; 0: no limit", name="attempts"
+                ),
+                Param(dict, {}, doc="reason code -> retry(N) | skip | fail | a node", name="on"),
+            ),
         ),
         _type(
             "repeat",

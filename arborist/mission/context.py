@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from arborist.behaviours.resources import ResourceOwners
 from arborist.mission.report import RunReport
 
 if TYPE_CHECKING:
@@ -37,6 +38,8 @@ class Context:
     view: Any = None
     tick_hooks: list[Callable[[], None]] = field(default_factory=list)
     """Called before every tree tick (e.g. a simulated world catching up with the robot)."""
+    owners: ResourceOwners = field(default_factory=ResourceOwners)
+    """Which node holds which resource (arm, gripper, ...) right now."""
     _arm: Any = None
 
     def now(self) -> float:

@@ -60,6 +60,11 @@ def parse_node(
             return None
         return NodeSpec(type="subtree", name=body, mark=mark, path=path, subtree=body)
 
+    if type_name == "recover" and registry.get("recover") is not None:
+        from arborist.mission.recover import parse_recover
+
+        return parse_recover(body, path, locations, registry, errors, subtree_names)
+
     node_type = registry.get(type_name)
     if node_type is None:
         hint = registry.suggestion(type_name)

@@ -22,7 +22,9 @@ from typing import Any
 
 import py_trees
 
+from arborist.behaviours.failures import check_codes
 from arborist.behaviours.node import DecoratorNode, Node
+from arborist.behaviours.resources import check_resource_names
 from arborist.mission.builtins import builtin_types
 from arborist.mission.errors import suggest
 from arborist.mission.sections import Section
@@ -127,6 +129,9 @@ def node_type_from_class(cls: Any, plugin: str) -> NodeType:
         if name in seen:
             raise PluginError(f"{where}: '{name}' is declared twice (parameter and port)")
         seen.add(name)
+    problem = check_resource_names(cls.resources) or check_codes(cls.failure_codes)
+    if problem:
+        raise PluginError(f"{where}: {problem}")
     for name, param in cls.declared_params.items():
         if not param.required:
             _, issue = param.check(param.default)
@@ -153,6 +158,7 @@ def node_type_from_class(cls: Any, plugin: str) -> NodeType:
         factory=factory,
         plugin=plugin,
         source=f"{cls.__module__}.{label}",
+        node_class=cls,
     )
 
 

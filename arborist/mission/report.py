@@ -6,9 +6,11 @@ Skills record what happened to each object through `context.report`:
     context.report.measured("obj-3", mass_g=48.2)
     context.report.decided("obj-3", bin="green-heavy")
     context.report.done("obj-3", placed_at_m=[...])
-    context.report.failed("obj-3", "grasp slipped", node="grasp")
+    context.report.failed("obj-3", "grasp missed: ...", code="grasp_missed", node="grasp")
 
 Each call stamps the robot time (`t_s`) and merges the fields into that stage of the object.
+A failure carries its reason text and its machine-readable code; in the JSON each object also
+lists `codes`: the distinct codes of its failures, in the order they first happened.
 """
 
 from __future__ import annotations
@@ -39,6 +41,11 @@ def _jsonable(value: Any) -> Any:
     if value is None or isinstance(value, bool | int | float | str):
         return value
     return repr(value)
+
+
+def _with_codes(record: dict[str, Any]) -> dict[str, Any]:
+    codes = dict.fromkeys(f.get("code", "failed") for f in record.get("failures", []))
+    return {**record, "codes": list(codes)}
 
 
 class RunReport:
@@ -95,9 +102,11 @@ class RunReport:
         """What was finally done with the object."""
         self._stage("done", object_id, fields)
 
-    def failed(self, object_id: str, reason: str, **fields: Any) -> None:
-        """A failure while handling the object (there may be several, e.g. retried grasps)."""
-        self.object(object_id)["failures"].append({"reason": reason, "t_s": self._now(), **fields})
+    def failed(self, object_id: str, reason: str, *, code: str = "failed", **fields: Any) -> None:
+        """A failure while handling the object (there may be several, e.g. retried grasps):
+        its text, its reason code (e.g. "grasp_missed") and any other fields."""
+        entry = {"reason": reason, "code": code, "t_s": self._now(), **fields}
+        self.object(object_id)["failures"].append(entry)
 
     def note(self, message: str, **fields: Any) -> None:
         """A line in the run log, stamped with robot time."""
@@ -114,7 +123,7 @@ class RunReport:
                 "reason": self.reason,
                 "duration_s": self.duration_s,
                 "ticks": self.ticks,
-                "objects": list(self.objects.values()),
+                "objects": [_with_codes(record) for record in self.objects.values()],
                 "nodes": self.node_status_counts,
                 "log": self.log,
                 "errors": self.errors,

@@ -29,6 +29,8 @@ class NodeType:
     factory(name, params, keys, children, context) returns the py_trees behaviour; `params` are
     validated values (defaults filled in), `keys` the blackboard key of each port.
     check(spec, scope), if given, checks rules across parameters and children.
+    node_class: the plugin's node class (None for the built-in composites and decorators);
+    its `resources` and failure codes are what the load-time checks read.
     """
 
     name: str
@@ -41,6 +43,20 @@ class NodeType:
     plugin: str
     source: str
     check: Callable[[NodeSpec, Scope], None] | None = None
+    node_class: type | None = None
+    own_failures: frozenset[str] = frozenset()
+    """Codes a built-in type fails with itself (beyond what its children give)."""
+
+    @property
+    def resources(self) -> tuple[str, ...]:
+        """What a node of this type commands ("arm", "gripper", ...)."""
+        return tuple(getattr(self.node_class, "resources", ()))
+
+    def failures(self, params: Mapping[str, Any]) -> frozenset[str]:
+        """The reason codes a node of this type can fail with itself, given its parameters."""
+        if self.node_class is not None:
+            return frozenset(self.node_class.possible_failures(params))
+        return self.own_failures
 
     @property
     def ports(self) -> dict[str, Port]:
@@ -70,6 +86,10 @@ class NodeSpec:
     keys: dict[str, str] = field(default_factory=dict)
     children: list[NodeSpec] = field(default_factory=list)
     subtree: str | None = None
+    conditions: dict[str, Any] = field(default_factory=dict)
+    """skip_if / success_if / failure_if / while / on_success / on_failure / on_halted, parsed."""
+    on_path: tuple[str | int, ...] = ()
+    """For `recover:`, where its `on:` mapping is written (for error marks)."""
 
     def walk(self):
         """This node and its written descendants, depth first (subtrees not expanded)."""

@@ -11,6 +11,8 @@ from pathlib import Path
 
 from arborist.mission.errors import ErrorCollector, Issue, suggest
 from arborist.mission.load import Mission, load_mission
+from arborist.mission.ownership import check_parallel_resources
+from arborist.mission.recover import check_recovery
 from arborist.mission.registry import Registry
 from arborist.mission.types import NodeSpec
 
@@ -112,6 +114,10 @@ def check_mission(mission: Mission, errors: ErrorCollector) -> None:
     """Run the whole-mission checks, adding problems to `errors`."""
     _check_nodes(mission, errors)
     _check_recursion(mission, errors)
+    roots = [*mission.subtrees.values(), *([mission.tree] if mission.tree else [])]
+    locations = {str(s.path): s.locations for s in mission.files}
+    check_recovery(roots, mission.subtrees, locations, errors)
+    check_parallel_resources(roots, mission.subtrees, errors)
     if mission.tree is not None:
         _flow(mission.tree, set(mission.blackboard), mission, errors, (), set())
 
