@@ -65,6 +65,8 @@ class RunReport:
         self.log: list[dict[str, Any]] = []
         self.node_status_counts: list[dict[str, Any]] = []
         self.errors: list[str] = []
+        self.timing: dict[str, Any] | None = None
+        """How the ticks kept the rate (arborist.mission.pacing), when the run looped."""
         self.extra: dict[str, Any] = {}
 
     def _now(self) -> float:
@@ -127,6 +129,7 @@ class RunReport:
                 "nodes": self.node_status_counts,
                 "log": self.log,
                 "errors": self.errors,
+                **({"timing": self.timing} if self.timing is not None else {}),
                 **self.extra,
             }
         )

@@ -25,6 +25,7 @@ from arborist.mission.build import build_tree
 from arborist.mission.context import Context
 from arborist.mission.errors import Issue
 from arborist.mission.load import Mission
+from arborist.mission.pacing import TickPacer
 from arborist.mission.registry import Registry
 from arborist.mission.report import RunReport
 from arborist.mission.validate import validate_mission
@@ -371,12 +372,24 @@ class MissionRun:
         return None
 
     def loop(self) -> tuple[str, str]:
-        """Tick at the mission's rate_hz in robot time until it ends: (outcome, reason)."""
-        while True:
-            ended = self.verdict(self.tick())
-            if ended is not None:
-                return ended
-            self.robot.sleep(self.period_s)
+        """Tick at the mission's rate_hz in robot time until it ends: (outcome, reason).
+
+        Ticks keep deadlines (next = previous + period), so a tick's own duration comes off the
+        sleep; the report's `timing` has the rate achieved, late ticks and the worst overrun.
+        """
+        robot = self.robot
+        pacer = TickPacer(self.period_s, float(robot.now()))
+        try:
+            while True:
+                pacer.tick_started(float(robot.now()))
+                ended = self.verdict(self.tick())
+                if ended is not None:
+                    return ended
+                pause_s = pacer.tick_ended(float(robot.now()))
+                if pause_s > 0.0:
+                    robot.sleep(pause_s)
+        finally:
+            self.report.timing = pacer.summary()
 
     # ---------------------------------------------------------------- ending
     def fail(self, error: BaseException) -> RunResult:
