@@ -30,12 +30,17 @@ class TickPacer:
         self.work_total_s = 0.0
         self.work_max_s = 0.0
         self._work_start = 0.0
+        self._tick_s = float(start_s)
+        self._lag_s = 0.0
 
     def tick_started(self, now_s: float) -> None:
         """Call just before a tick, with the robot time."""
         if self.first_s is None:
             self.first_s = now_s
-        self.last_s = now_s
+        self.last_s = self._tick_s = now_s
+        # How late this tick started; never negative: an early start is only the clock's
+        # resolution (the simulator's whole milliseconds), not time to give back.
+        self._lag_s = max(0.0, now_s - self.deadline_s)
         self.ticks += 1
         self._work_start = time.perf_counter()
 
@@ -45,12 +50,12 @@ class TickPacer:
         self.work_total_s += work_s
         self.work_max_s = max(self.work_max_s, work_s)
         self.deadline_s += self.period_s
-        overrun_s = now_s - self.deadline_s
-        if overrun_s <= 0.0:
-            return -overrun_s
+        pause_s = self.period_s - (now_s - self._tick_s) - self._lag_s
+        if pause_s > 0.0:
+            return pause_s
         self.late += 1
-        self.worst_overrun_s = max(self.worst_overrun_s, overrun_s)
-        if overrun_s > self.period_s:  # hopelessly behind: start the schedule again from now
+        self.worst_overrun_s = max(self.worst_overrun_s, -pause_s)
+        if -pause_s > self.period_s:  # hopelessly behind: start the schedule again from now
             self.deadline_s = now_s
         return 0.0
 
