@@ -131,7 +131,7 @@ class _Declared:
             key = given_keys.pop(name, given.pop(name, port.default_key))
             if key is None or key is REQUIRED:
                 raise ValueError(f"{where}: missing blackboard key parameter '{name}'")
-            problem = port.check_key(key)
+            problem = port.check_key(key, scoped=True)
             if problem:
                 raise ValueError(f"{where}: parameter '{name}': {problem}")
             resolved[name] = key

@@ -16,6 +16,8 @@ from collections.abc import Sequence
 from typing import Any
 
 KEY_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+SCOPED_KEY_PATTERN = re.compile(r"^/[A-Za-z_][A-Za-z0-9_]*-[0-9]+/[A-Za-z_][A-Za-z0-9_]*$")
+"""A subtree call's own key as the builder names it: /<subtree>-<call number>/<key>."""
 
 
 class _Required:
@@ -281,8 +283,11 @@ class Port:
             name=self.name,
         )
 
-    def check_key(self, value: Any) -> str | None:
-        """What is wrong with a key name given in the mission, or None."""
+    def check_key(self, value: Any, *, scoped: bool = False) -> str | None:
+        """What is wrong with a key name given in the mission, or None; `scoped` also accepts
+        a subtree call's own keys (/pick-1/target), as the builder passes them."""
+        if scoped and isinstance(value, str) and SCOPED_KEY_PATTERN.match(value):
+            return None
         if not isinstance(value, str) or not KEY_PATTERN.match(value):
             return f"expected a blackboard key name like 'objects', got {_describe(value)}"
         return None

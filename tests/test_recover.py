@@ -149,3 +149,31 @@ def test_the_reference_example_validates(tmp_path):
     path = tmp_path / "m.yaml"
     path.write_text(f"name: m\ndevice: mock\n{subtrees}tree:\n{textwrap.indent(block, '  ')}")
     assert validate_mission(path)[1] == []
+
+
+def test_the_schema_knows_recover_conditions_and_subtree_calls():
+    import jsonschema
+
+    from arborist.mission import default_registry, mission_schema
+
+    validator = jsonschema.Draft202012Validator(mission_schema(default_registry()))
+
+    def errors(tree):
+        return list(validator.iter_errors({"tree": tree}))
+
+    good = {
+        "sequence": [
+            {"log": {"message": "x", "skip_if": "n > 2", "on_success": {"n": "n + 1"}}},
+            {"subtree": {"name": "pick", "ports": {"target": "obj"}, "auto_remap": False}},
+            {
+                "recover": {
+                    "on": {"grasp_missed": "retry(2)", "dropped": {"subtree": "pick"}},
+                    "child": "home",
+                }
+            },
+        ]
+    }
+    assert errors(good) == []
+    assert errors({"log": {"message": "x", "skip_iff": "n > 2"}})
+    assert errors({"recover": {"on": {"grasp_missed": "retyr(2)"}, "child": "home"}})
+    assert errors({"subtree": {"name": "pick", "port": {}}})

@@ -6,6 +6,8 @@
 - sequence: {name: Pick, memory: true, children: [...]}
 - retry: {attempts: 3, child: grasp}
 - subtree: pick_and_place                # a subtree defined under `subtrees:`
+- subtree: {name: pick, ports: {target: obj}}   # its own blackboard scope, ports remapped
+- approach: {skip_if: "target.colour == 'red'"}  # conditions on any node (conditions.py)
 """
 
 from __future__ import annotations
@@ -15,8 +17,10 @@ from collections.abc import Collection
 from typing import Any
 
 from arborist.behaviours.params import REQUIRED
+from arborist.mission.conditions import take_conditions
 from arborist.mission.errors import ErrorCollector, suggest
 from arborist.mission.registry import Registry
+from arborist.mission.scopes import parse_subtree_call
 from arborist.mission.types import NodeSpec
 from arborist.yamlsource import Locations, Path_
 
@@ -54,11 +58,32 @@ def parse_node(
         errors.add(mark, f"a node is a type name or {{type: parameters}}, got {_kind(value)}")
         return None
 
+    conditions = None
+    if isinstance(body, dict):
+        known = registry.get(type_name)
+        own = set(known.params) | set(known.ports) if known is not None else set()
+        body, conditions = take_conditions(body, body_path, locations, errors, own)
+    spec = _parse_typed(
+        type_name, body, body_path, path, mark, locations, registry, errors, subtree_names
+    )
+    if spec is not None and conditions:
+        spec.conditions = conditions
+    return spec
+
+
+def _parse_typed(
+    type_name: str,
+    body: Any,
+    body_path: Path_,
+    path: Path_,
+    mark: Any,
+    locations: Locations,
+    registry: Registry,
+    errors: ErrorCollector,
+    subtree_names: Collection[str],
+) -> NodeSpec | None:
     if type_name == "subtree":
-        if not isinstance(body, str) or not body:
-            errors.add(locations.of(body_path), "subtree: expected the name of a subtree")
-            return None
-        return NodeSpec(type="subtree", name=body, mark=mark, path=path, subtree=body)
+        return parse_subtree_call(body, body_path, path, mark, locations, errors)
 
     if type_name == "recover" and registry.get("recover") is not None:
         from arborist.mission.recover import parse_recover

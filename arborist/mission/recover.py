@@ -169,8 +169,8 @@ def possible_failures(
 
 def condition_failures(spec: NodeSpec) -> set[str]:
     """Codes a node's own conditions add (`failure_if`, `while`)."""
-    conditions = getattr(spec, "conditions", None) or {}
-    return {CONDITION} if {"failure_if", "while"} & set(conditions) else set()
+    checks = spec.conditions.checks if spec.conditions else {}
+    return {CONDITION} if {"failure_if", "while"} & set(checks) else set()
 
 
 def check_recovery(

@@ -4,13 +4,69 @@ from __future__ import annotations
 
 from typing import Any
 
+from arborist.behaviours.failures import CODE_PATTERN
 from arborist.behaviours.params import KEY_PATTERN
+from arborist.mission.conditions import POST_KEYS, PRE_KEYS
 from arborist.mission.load import DEFAULT_RATE_HZ, DEFAULT_TIMEOUT_S, DEVICES, MAX_RATE_HZ
 from arborist.mission.registry import Registry
 from arborist.mission.types import NodeType
 
 SCHEMA_URI = "https://json-schema.org/draft/2020-12/schema"
 NODE_REF = {"$ref": "#/$defs/node"}
+EXPRESSION = {
+    "type": ["string", "number", "boolean"],
+    "description": "a blackboard expression (see the mission reference, Conditions)",
+}
+ASSIGNMENTS = {
+    "type": "object",
+    "propertyNames": {"pattern": KEY_PATTERN.pattern},
+    "additionalProperties": {"type": ["string", "number", "boolean", "null"]},
+    "description": "blackboard key: expression, written after the node",
+}
+
+
+def _conditions(taken: set[str]) -> dict[str, Any]:
+    """The condition and post-action keys every node body may have (unless its own)."""
+    found = {key: dict(EXPRESSION) for key in PRE_KEYS if key not in taken}
+    found.update({key: dict(ASSIGNMENTS) for key in POST_KEYS if key not in taken})
+    return found
+
+
+def _recover_on() -> dict[str, Any]:
+    action = {"type": "string", "pattern": r"^\s*(retry(\(\s*[0-9]+\s*\))?|skip|fail)\s*$"}
+    return {
+        "type": "object",
+        "minProperties": 1,
+        "propertyNames": {"pattern": CODE_PATTERN.pattern},
+        "additionalProperties": {"anyOf": [action, NODE_REF]},
+        "description": "reason code -> retry(N) | skip | fail | a node",
+    }
+
+
+def _subtree_call() -> dict[str, Any]:
+    long_form = {
+        "type": "object",
+        "properties": {
+            "name": {"type": "string", "description": "the subtree to call"},
+            "ports": {
+                "type": "object",
+                "propertyNames": {"pattern": KEY_PATTERN.pattern},
+                "additionalProperties": {"type": "string", "pattern": KEY_PATTERN.pattern},
+                "description": "the subtree's key: the caller's key",
+            },
+            "auto_remap": {"type": "boolean", "default": False},
+            **_conditions(set()),
+        },
+        "required": ["name"],
+        "additionalProperties": False,
+        "description": "a call with its own blackboard scope",
+    }
+    return {
+        "type": "object",
+        "properties": {"subtree": {"anyOf": [{"type": "string"}, long_form]}},
+        "required": ["subtree"],
+        "additionalProperties": False,
+    }
 
 
 def _node_schema(node_type: NodeType) -> dict[str, Any]:
@@ -25,6 +81,9 @@ def _node_schema(node_type: NodeType) -> dict[str, Any]:
         }
         if port.default_key:
             properties[name]["default"] = port.default_key
+    if node_type.name == "recover":
+        properties["on"] = _recover_on()
+    properties.update(_conditions(set(properties)))
     required = [n for n, p in node_type.params.items() if p.required]
     required += [n for n, p in node_type.ports.items() if not p.default_key]
     if node_type.kind == "composite":
@@ -66,12 +125,7 @@ def mission_schema(registry: Registry) -> dict[str, Any]:
     node = {
         "anyOf": [
             {"type": "string", "enum": bare, "description": "a node type without parameters"},
-            {
-                "type": "object",
-                "properties": {"subtree": {"type": "string"}},
-                "required": ["subtree"],
-                "additionalProperties": False,
-            },
+            _subtree_call(),
             *[_node_schema(t) for t in types],
         ]
     }

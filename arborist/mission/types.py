@@ -86,8 +86,14 @@ class NodeSpec:
     keys: dict[str, str] = field(default_factory=dict)
     children: list[NodeSpec] = field(default_factory=list)
     subtree: str | None = None
-    conditions: dict[str, Any] = field(default_factory=dict)
-    """skip_if / success_if / failure_if / while / on_success / on_failure / on_halted, parsed."""
+    conditions: Any = None
+    """Its parsed conditions and post-actions (arborist.mission.conditions.Conditions) or None."""
+    scoped: bool = False
+    """For a subtree call: whether it has its own blackboard scope (the long form)."""
+    ports: dict[str, str] = field(default_factory=dict)
+    """For a scoped call: the subtree's key -> the caller's key."""
+    port_marks: dict[str, Mark] = field(default_factory=dict)
+    auto_remap: bool = False
     on_path: tuple[str | int, ...] = ()
     """For `recover:`, where its `on:` mapping is written (for error marks)."""
 

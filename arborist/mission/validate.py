@@ -1,19 +1,23 @@
-"""Whole-mission checks after parsing: subtree references, per-type rules and data flow.
+"""Whole-mission checks after parsing: subtree references, per-type rules, `recover:` codes,
+resources shared by `parallel` branches, and data flow with the conditions' types.
 
-Data flow: walking the tree in the order it runs, every blackboard key a node reads must be in
-the mission's initial `blackboard:` or written by a node before it. Children of a `parallel`
-run together, so a sibling's writes do not count for them.
+Data flow (arborist.mission.scopes): walking the tree in the order it runs, through subtree
+calls and their scopes, every blackboard key a node (or its conditions) reads must be in the
+mission's initial `blackboard:` or written by a node before it. Children of a `parallel` run
+together, so a sibling's writes do not count for them.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from arborist.mission.conditions import check_conditions
 from arborist.mission.errors import ErrorCollector, Issue, suggest
 from arborist.mission.load import Mission, load_mission
 from arborist.mission.ownership import check_parallel_resources
 from arborist.mission.recover import check_recovery
 from arborist.mission.registry import Registry
+from arborist.mission.scopes import check_flow
 from arborist.mission.types import NodeSpec
 
 
@@ -65,51 +69,6 @@ def _check_recursion(mission: Mission, errors: ErrorCollector) -> None:
         visit(name, [])
 
 
-def _flow(
-    spec: NodeSpec,
-    written: set[str],
-    mission: Mission,
-    errors: ErrorCollector,
-    via: tuple[str, ...],
-    reported: set[tuple],
-) -> set[str]:
-    """Check reads of `spec` and below against `written`; return the keys written after it."""
-    if spec.subtree is not None:
-        body = mission.subtrees.get(spec.subtree)
-        if body is None or spec.subtree in via:
-            return written
-        return _flow(body, written, mission, errors, (*via, spec.subtree), reported)
-    node_type = spec.node_type
-    if node_type is None:
-        return written
-    for port_name in node_type.inputs:
-        key = spec.keys.get(port_name)
-        if key is None or key in written:
-            continue
-        report_key = (spec.mark, key, via)
-        if report_key in reported:
-            continue
-        reported.add(report_key)
-        context = f" (in subtree {' -> '.join(via)})" if via else ""
-        hint = suggest(key, written)
-        available = ", ".join(sorted(written)) or "none"
-        errors.add(
-            spec.mark,
-            f"{spec.type} '{spec.name}' reads blackboard key '{key}', which nothing before it "
-            f"writes{context}{hint}; written before it: {available} (or set it under "
-            "'blackboard:')",
-        )
-    written = written | {spec.keys[p] for p in node_type.outputs if p in spec.keys}
-    if spec.type == "parallel":
-        after = set(written)
-        for child in spec.children:
-            after |= _flow(child, written, mission, errors, via, reported)
-        return after
-    for child in spec.children:
-        written = _flow(child, written, mission, errors, via, reported)
-    return written
-
-
 def check_mission(mission: Mission, errors: ErrorCollector) -> None:
     """Run the whole-mission checks, adding problems to `errors`."""
     _check_nodes(mission, errors)
@@ -118,8 +77,11 @@ def check_mission(mission: Mission, errors: ErrorCollector) -> None:
     locations = {str(s.path): s.locations for s in mission.files}
     check_recovery(roots, mission.subtrees, locations, errors)
     check_parallel_resources(roots, mission.subtrees, errors)
-    if mission.tree is not None:
-        _flow(mission.tree, set(mission.blackboard), mission, errors, (), set())
+    check_flow(
+        mission,
+        errors,
+        lambda spec, phase, types_of: check_conditions(spec.conditions, phase, types_of, errors),
+    )
 
 
 def validate_mission(
