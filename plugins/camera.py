@@ -6,10 +6,15 @@
       model: cameras/sim.yaml                     # sim only: intrinsics, pose, render settings
       calibration: cameras/sim_calibration.yaml   # from `arborist calibrate camera`
       colours: {red: {hue_deg: [340, 20]}}        # extra colours besides the built-in ones
+      rate_hz: 30                                 # sim only: pictures per second, robot time
+      latency_s: 0.1                              # sim only: delay before a picture arrives, s
+      max_age_s: 0.5                              # oldest frame a skill may use, s
 
 Paths are relative to the mission. The resource (`context.resource("camera")`) is a `CameraRig`:
-`read()` gives a BGR frame (the sim camera looks at the run's world), `detector(...)` a
-Detector with the calibration, the colours and the world's workspace as the detection region.
+`frame()` gives the newest `Frame` (image, capture time in robot time, number) or None and
+never waits (arborist.vision.sources.open_frames: a capture thread for a live camera, pictures
+taken in robot time for the sim camera), `detector(...)` a Detector with the calibration, the
+colours and the world's workspace as the detection region.
 """
 
 from __future__ import annotations
@@ -29,12 +34,16 @@ from arborist.vision import (
     VisionError,
     colour_from_mapping,
     load_calibration,
-    open_camera,
 )
+from arborist.vision.errors import CameraError
+from arborist.vision.sources import Frame, open_frames
 
 __all__ = ["CAMERA", "CameraRig", "check_camera"]
 
-_FIELDS = ("source", "model", "calibration", "colours")
+_FIELDS = ("source", "model", "calibration", "colours", "rate_hz", "latency_s", "max_age_s")
+_NUMBERS = {"rate_hz": (1.0, 1000.0), "latency_s": (0.0, 10.0), "max_age_s": (0.001, 60.0)}
+DEFAULT_RATE_HZ = 30.0
+DEFAULT_MAX_AGE_S = 0.5
 
 
 def _as_mapping(value: Any) -> dict[str, Any]:
@@ -77,6 +86,20 @@ def check_camera(value: Any, scope: Scope) -> None:
             load_sim_camera(_resolve(model, scope.base_dir))
         except (WorldError, OSError) as error:
             scope.error(f"camera: model: {error}", "model")
+    for key, (low, high) in _NUMBERS.items():
+        if key not in data:
+            continue
+        number = data[key]
+        if (
+            isinstance(number, bool)
+            or not isinstance(number, int | float)
+            or not low <= number <= high
+        ):
+            scope.error(
+                f"camera: {key}: expected a number from {low:g} to {high:g}, got {number!r}", key
+            )
+        elif key in ("rate_hz", "latency_s") and source != "sim":
+            scope.error(f"camera: {key} is a setting of the simulated camera (source: sim)", key)
     colours = data.get("colours", {})
     if not isinstance(colours, dict):
         scope.error("camera: colours: expected a mapping name -> {hue_deg, ...}", "colours")
@@ -90,7 +113,10 @@ def check_camera(value: Any, scope: Scope) -> None:
 
 @dataclass
 class CameraRig:
-    """A camera source opened on first read, its calibration and the colours to look for."""
+    """A camera's frames (opened at the first tick), its calibration and the colours to look for.
+
+    `frame()` is the newest Frame or None, at once; `max_age_s` is the oldest a skill may use.
+    """
 
     source: Any
     calibration: Any
@@ -98,16 +124,46 @@ class CameraRig:
     model_path: Path | None = None
     seed: int = 0
     context: Any = None
-    _camera: Any = field(default=None, repr=False)
+    rate_hz: float = DEFAULT_RATE_HZ
+    latency_s: float = 0.0
+    max_age_s: float = DEFAULT_MAX_AGE_S
+    _frames: Any = field(default=None, repr=False)
+
+    def open(self) -> None:
+        """Open the source now (the skills' setup() does, so the first tick does not pay for
+        it); once the world exists."""
+        self._open()
+
+    def _open(self) -> Any:
+        if self._frames is None:
+            world = self.context.resources.get("world") if self.context is not None else None
+            self._frames = open_frames(
+                self.source, clock=self.context.now, world=world, camera_file=self.model_path,
+                seed=self.seed, rate_hz=self.rate_hz, latency_s=self.latency_s,
+            )  # fmt: skip
+        return self._frames
+
+    def poll(self) -> None:
+        """Before every tick: the simulated camera takes the pictures that are due."""
+        self._open().poll()
+
+    def frame(self) -> Frame | None:
+        """The newest frame (image, capture time in robot time, number), or None yet; never
+        waits for the camera."""
+        return self._open().latest()
+
+    @property
+    def capture(self) -> Any:
+        """The opened frame source (arborist.vision.sources: ScheduledCapture for the sim,
+        FrameGrabber for a live camera, PolledFrames for files), or None before it opens."""
+        return self._frames
 
     def read(self) -> np.ndarray:
-        """The next BGR frame (the sim camera renders the run's world as it is now)."""
-        if self._camera is None:
-            world = self.context.resources.get("world") if self.context is not None else None
-            self._camera = open_camera(
-                self.source, world=world, camera_file=self.model_path, seed=self.seed
-            )
-        return self._camera.read()
+        """The newest frame's image; CameraError if there is none yet."""
+        frame = self.frame()
+        if frame is None:
+            raise CameraError(f"camera {self.source!r}: no frame yet")
+        return frame.image
 
     def detector(
         self, colours: list[str] | None = None, *, object_height_m: float = 0.03
@@ -120,10 +176,10 @@ class CameraRig:
         return Detector(self.calibration, chosen, object_height_m=object_height_m, region=region)
 
     def close(self) -> None:
-        """Close the source if it was opened."""
-        if self._camera is not None:
-            self._camera.close()
-            self._camera = None
+        """Close the source (and its capture thread) if it was opened."""
+        if self._frames is not None:
+            self._frames.close()
+            self._frames = None
 
 
 def build_camera(value: Any, context: Any) -> CameraRig:
@@ -137,14 +193,20 @@ def build_camera(value: Any, context: Any) -> CameraRig:
     for name, thresholds in data.get("colours", {}).items():
         colours[str(name)] = colour_from_mapping(str(name), thresholds)
     model = data.get("model")
-    return CameraRig(
+    rig = CameraRig(
         source=source,
         calibration=load_calibration(_resolve(data["calibration"], base_dir)),
         colours=tuple(colours.values()),
         model_path=_resolve(model, base_dir) if model else None,
         seed=context.seed,
         context=context,
+        rate_hz=float(data.get("rate_hz", DEFAULT_RATE_HZ)),
+        latency_s=float(data.get("latency_s", 0.0)),
+        max_age_s=float(data.get("max_age_s", DEFAULT_MAX_AGE_S)),
     )
+    context.tick_hooks.append(rig.poll)
+    context.closers.append(rig.close)
+    return rig
 
 
 CAMERA = Section(

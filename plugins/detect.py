@@ -16,14 +16,19 @@ class Detect(Skill):
     """
 
     type_name = "detect"
-    failure_codes = ("unknown_colour", "not_found")
+    failure_codes = ("unknown_colour", "not_found", "stale_frame")
     colours = Param(
         list[str], [], doc="colours to look for (default: every colour the camera knows)"
     )
     object_height_m = Param(float, 0.03, unit="m", minimum=0.001, maximum=0.2,
                             doc="object height, to map each blob at half height")  # fmt: skip
     min_objects = Param(int, 0, minimum=0, doc="fail when fewer objects are found")
+    max_frame_age_s = Param(float, 0.0, unit="s", minimum=0.0, maximum=60.0,
+                            doc="oldest frame to use; 0: the camera's max_age_s")  # fmt: skip
     objects = Output(list, key="objects", doc="the objects found")
+
+    def setup(self, **kwargs) -> None:
+        self.open_camera()  # the camera's first frame is on its way before the first tick
 
     def update(self) -> Status:
         problem = self.missing("camera")
@@ -37,8 +42,11 @@ class Detect(Skill):
                 f"the camera knows no colour(s) {unknown}; it knows {sorted(known)}",
                 code="unknown_colour",
             )
+        frame = self.fresh_frame(rig, self.max_frame_age_s)
+        if isinstance(frame, Status):
+            return frame
         detector = rig.detector(self.colours or None, object_height_m=self.object_height_m)
-        found = detector.detect(rig.read())
+        found = detector.detect(frame.image)
         found.sort(key=lambda d: (round(float(d.position_m[0]), 3), float(d.position_m[1])))
         z = self.object_height_m / 2
         objects = []

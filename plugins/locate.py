@@ -15,13 +15,18 @@ class Locate(Skill):
     """
 
     type_name = "locate"
-    failure_codes = ("not_found",)
+    failure_codes = ("not_found", "stale_frame")
     search_radius_m = Param(float, 0.05, unit="m", minimum=0.001, maximum=0.5,
                             doc="how far from its last position the object may be")  # fmt: skip
     object_height_m = Param(float, 0.03, unit="m", minimum=0.001, maximum=0.2,
                             doc="object height, to map each blob at half height")  # fmt: skip
+    max_frame_age_s = Param(float, 0.0, unit="s", minimum=0.0, maximum=60.0,
+                            doc="oldest frame to use; 0: the camera's max_age_s")  # fmt: skip
     target = Input(dict, doc="the object to look for")
     located = Output(dict, key="target", doc="the object with its new position")
+
+    def setup(self, **kwargs) -> None:
+        self.open_camera()  # the camera's first frame is on its way before the first tick
 
     def update(self) -> Status:
         problem = self.missing("camera")
@@ -31,8 +36,11 @@ class Locate(Skill):
         last = grasp_point(target, f"node '{self.name}'")
         colour = target.get("colour")
         rig = self.context.resource("camera")
+        frame = self.fresh_frame(rig, self.max_frame_age_s, self.target)
+        if isinstance(frame, Status):
+            return frame
         detector = rig.detector([colour] if colour else None, object_height_m=self.object_height_m)
-        found = detector.detect(rig.read())
+        found = detector.detect(frame.image)
         best, best_d = None, self.search_radius_m
         for detection in found:
             d = float(np.hypot(*(detection.position_m[:2] - last[:2])))

@@ -51,7 +51,8 @@ class Skill(Node):
         return FAILURE.
 
         With a target, the failure goes on the object's report entry (a retry failing the same
-        way counts `attempts` on the previous entry) and its `done` stage says placed: false
+        way, same node and code, counts `attempts` on the previous entry and keeps its latest
+        text) and its `done` stage says placed: false
         with this (latest) reason; a later successful place overwrites both.
         """
         super().fail(reason, code=code)
@@ -61,11 +62,13 @@ class Skill(Node):
             last = failures[-1] if failures else None
             if (
                 last is not None
-                and last["reason"] == reason
                 and last.get("node") == self.name
                 and last.get("code") == code
+                and (code != GENERIC or last["reason"] == reason)
             ):
-                last["attempts"] = last.get("attempts", 1) + 1  # a retry failing the same way
+                # a retry failing the same way (same node, same code): counted, latest text kept
+                last["attempts"] = last.get("attempts", 1) + 1
+                last["reason"] = reason
             else:
                 self.context.report.failed(oid, reason, code=code, node=self.name, **fields)
             self.context.report.done(oid, placed=False, reason=reason, code=code)
@@ -89,6 +92,37 @@ class Skill(Node):
         if not absent:
             return ""
         return f"needs the mission section(s) {', '.join(f'{s}:' for s in absent)}"
+
+    def open_camera(self) -> None:
+        """Open the mission's camera (if it has one) before the first tick: for setup()."""
+        context = self._context
+        rig = context.resources.get("camera") if context is not None else None
+        if rig is not None:
+            rig.open()
+
+    def fresh_frame(
+        self, rig: Any, max_age_s: float = 0.0, target: dict[str, Any] | None = None
+    ) -> Any:
+        """The newest camera frame (arborist.vision.sources.Frame) no older than `max_age_s`
+        (0: the camera section's max_age_s), or a Status: RUNNING while waiting for one (for
+        that long after the node started), then FAILURE with code `stale_frame`. Never waits
+        for the camera within a tick."""
+        limit_s = max_age_s or rig.max_age_s
+        now = self.context.now()
+        if self.status != Status.RUNNING:
+            self._frame_wait_from_s = now
+        frame = rig.frame()
+        if frame is not None and frame.age_s(now) <= limit_s:
+            return frame
+        if now - self._frame_wait_from_s <= limit_s:
+            self.feedback_message = "waiting for a camera frame"
+            return Status.RUNNING
+        newest = "none yet" if frame is None else f"{frame.age_s(now):.3f} s old"
+        return self.fail(
+            f"no camera frame newer than {limit_s:g} s (newest: {newest})",
+            target,
+            code="stale_frame",
+        )
 
     def schedule_gains(self, mass_g: float, target: dict[str, Any] | None = None) -> Status:
         """Send the gain schedule's gains for a held payload of `mass_g` g (0: empty gripper).

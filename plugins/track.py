@@ -13,18 +13,24 @@ from arborist.vision import Tracker
 class Track(MotionSkill):
     """Hold the tool `hover_m` above a moving object for `duration_s`, aiming where it will be.
 
-    Camera frames at `camera_hz` feed a Tracker (ids, alpha-beta velocity); each tick the tool
-    goal is the track's position predicted `lookahead_s` ahead, sent as joint setpoints with the
-    velocity feed-forward J⁻¹v, limited to the joints' speed. Records the tracking error (tool
+    Each new camera frame feeds a Tracker (ids, alpha-beta velocity) at the frame's capture time;
+    the frames come from the camera's capture (never waited for in a tick), so with a camera
+    latency the track is predicted from when the picture was taken. Each tick the tool goal is
+    the track's position predicted to now plus `lookahead_s`, sent as joint setpoints with the
+    velocity feed-forward J⁻¹v, limited to the joints' speed. Fails with `stale_frame` when the
+    newest frame is older than `max_frame_age_s`. Records the tracking error (tool
     vs object, from the sim's truth or else the track) in the run report. Fails if the track is
     lost or the object leaves the arm's reach.
     """
 
     type_name = "track"
-    failure_codes = ("lost", "unreachable")
+    failure_codes = ("lost", "unreachable", "stale_frame")
     duration_s = Param(float, 5.0, unit="s", minimum=0.1, maximum=600.0, doc="how long to follow")
     hover_m = Param(float, 0.05, unit="m", minimum=0.0, maximum=0.2, doc="height above it")
-    camera_hz = Param(float, 20.0, unit="Hz", minimum=1.0, maximum=100.0, doc="frame rate")
+    camera_hz = Param(float, 20.0, unit="Hz", minimum=1.0, maximum=100.0,
+                      doc="frames per second expected (lost after a second of them)")  # fmt: skip
+    max_frame_age_s = Param(float, 0.0, unit="s", minimum=0.0, maximum=60.0,
+                            doc="oldest frame to use; 0: the camera's max_age_s")  # fmt: skip
     lookahead_s = Param(float, 0.05, unit="s", minimum=0.0, maximum=1.0,
                         doc="how far ahead to aim, for the control lag")  # fmt: skip
     gate_m = Param(float, 0.03, unit="m", minimum=0.001, maximum=0.2,
@@ -32,6 +38,9 @@ class Track(MotionSkill):
     object_height_m = Param(float, 0.03, unit="m", minimum=0.001, maximum=0.2,
                             doc="object height, to map each blob at half height")  # fmt: skip
     target = Input(dict, doc="the object to follow (as detect wrote it)")
+
+    def setup(self, **kwargs) -> None:
+        self.open_camera()  # the camera's first frame is on its way before the first tick
 
     def initialise(self) -> None:
         self.problem = self.missing("camera")
@@ -44,19 +53,21 @@ class Track(MotionSkill):
         self.detector = rig.detector([target.get("colour")], object_height_m=self.object_height_m)
         self.tracker = Tracker(gate_m=self.gate_m, max_lost_frames=int(self.camera_hz))
         self.track_id: int | None = None
-        self.next_frame_s = self.context.now()
+        self.last_frame = 0
         self.begin_s = self.context.now()
         self.q_cmd = np.asarray(self.context.robot.status().q, dtype=float)
         self.errors_m: list[float] = []
         self.last_s = self.context.now()
         self.frame_s = self.context.now()
 
-    def _look(self, now: float) -> None:
-        if now < self.next_frame_s:
-            return
-        self.next_frame_s = now + 1.0 / self.camera_hz
-        self.frame_s = now
-        tracks = self.tracker.update(self.detector.detect(self.rig.read()), now)
+    def _look(self) -> Status | None:
+        frame = self.fresh_frame(self.rig, self.max_frame_age_s, self.target)
+        if isinstance(frame, Status):
+            return frame if frame == Status.FAILURE else None
+        if frame.number == self.last_frame:
+            return None
+        self.last_frame, self.frame_s = frame.number, frame.time_s
+        tracks = self.tracker.update(self.detector.detect(frame.image), frame.time_s)
         if self.track_id is None and tracks:
             nearest = min(
                 tracks, key=lambda t: float(np.hypot(*(t.position_m - self.start_xyz[:2])))
@@ -69,7 +80,9 @@ class Track(MotionSkill):
             return self.fail(self.problem, self.target, code="config")
         now = self.context.now()
         target = self.target
-        self._look(now)
+        failed = self._look()
+        if failed is not None:
+            return failed
         track = self.tracker.track(self.track_id) if self.track_id is not None else None
         if track is None:
             if now - self.begin_s > 0.5:

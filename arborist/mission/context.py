@@ -38,6 +38,8 @@ class Context:
     view: Any = None
     tick_hooks: list[Callable[[], None]] = field(default_factory=list)
     """Called before every tree tick (e.g. a simulated world catching up with the robot)."""
+    closers: list[Callable[[], None]] = field(default_factory=list)
+    """Called when the run stops (e.g. a camera's capture thread), after the nodes are halted."""
     owners: ResourceOwners = field(default_factory=ResourceOwners)
     """Which node holds which resource (arm, gripper, ...) right now."""
     _arm: Any = None

@@ -158,9 +158,15 @@ class Runner:
         return f"{_describe(leaf)} failed: {message}"
 
     def halt(self) -> None:
-        """Terminate running nodes (their terminate() runs) without ticking further."""
-        if self.root.status is Status.RUNNING:
-            self.root.stop(Status.INVALID)
+        """Halt running nodes (each stops what it commands, then its terminate() runs), then
+        close what the run's sections opened (context.closers: a camera's capture thread)."""
+        try:
+            if self.root.status is Status.RUNNING:
+                self.root.stop(Status.INVALID)
+        finally:
+            closers, self.context.closers = self.context.closers, []
+            for close in reversed(closers):
+                close()
 
     def status_counts(self) -> list[dict[str, Any]]:
         rows = []

@@ -1,11 +1,27 @@
-"""Camera sources behind one small interface: read() -> BGR frame, close(), context manager.
+"""Camera sources behind one small interface: read() -> BGR frame, close(), context manager;
+and frames that never make a tick wait: the newest one with its capture time.
 
 `open_camera(spec)` picks the source: "sim" (the simulated camera, needs a world), an index or a
 device path (OpenCV VideoCapture), a video file, or a folder of images.
+
+`open_frames(spec, clock=...)` gives a `FrameSource` for the control loop: `latest()` returns
+the newest `Frame` (image, capture time in the robot's clock, number) or None, at once:
+
+- a live camera (index or /dev/video*) is read by a background thread (`FrameGrabber`);
+- the simulated camera takes its pictures at robot-time instants (`rate_hz`), from a snapshot
+  of the world at that instant, rendered on a worker thread and delivered `latency_s` of robot
+  time later (`ScheduledCapture`): deterministic on the simulator, like a camera with a lag;
+- files and image folders are decoded when asked (`PolledFrames`; no camera to wait for).
 """
 
 from __future__ import annotations
 
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -135,3 +151,207 @@ def open_camera(
         f"camera {str(spec)!r}: no such file or folder; use 'sim', a camera index, a device path, "
         "a video file or an image folder"
     )
+
+
+# ----------------------------------------------------------------------------- frames
+Clock = Callable[[], float]
+"""The robot's clock, s (robot.now)."""
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One picture: BGR `image`, its capture time `time_s` (robot clock, s), its `number`."""
+
+    image: np.ndarray
+    time_s: float
+    number: int
+
+    def age_s(self, now_s: float) -> float:
+        """How old the picture is at robot time `now_s`, s."""
+        return now_s - self.time_s
+
+
+class FrameSource(Protocol):
+    """What the skills read: the newest frame, without waiting."""
+
+    def latest(self) -> Frame | None: ...
+
+    def poll(self) -> None: ...
+
+    def close(self) -> None: ...
+
+
+class PolledFrames:
+    """Files and image folders: the next image decoded when asked, stamped with the clock."""
+
+    def __init__(self, source: CameraSource, clock: Clock):
+        self.source = source
+        self.clock = clock
+        self._number = 0
+
+    def poll(self) -> None:
+        """Nothing to do between ticks."""
+
+    def latest(self) -> Frame | None:
+        self._number += 1
+        return Frame(self.source.read(), float(self.clock()), self._number)
+
+    def close(self) -> None:
+        self.source.close()
+
+
+class FrameGrabber:
+    """A live camera read continuously on a background thread; `latest()` never waits.
+
+    Each frame is stamped with the clock when the camera delivered it. If the camera fails, the
+    next `latest()` raises its error (CameraError naming the camera).
+    """
+
+    def __init__(self, source: CameraSource, clock: Clock):
+        self.source = source
+        self.clock = clock
+        self._newest: Frame | None = None
+        self._error: BaseException | None = None
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="arborist-camera", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        number = 0
+        while not self._stop.is_set():
+            try:
+                image = self.source.read()
+            except Exception as error:  # the camera's own failure, raised to the reader
+                with self._lock:
+                    self._error = error
+                return
+            number += 1
+            frame = Frame(image, float(self.clock()), number)
+            with self._lock:
+                self._newest = frame
+
+    def poll(self) -> None:
+        """Nothing to do between ticks: the thread keeps reading."""
+
+    def latest(self) -> Frame | None:
+        with self._lock:
+            if self._error is not None and self._newest is None:
+                raise self._error
+            return self._newest
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+        self.source.close()
+
+
+class ScheduledCapture:
+    """A simulated camera in the robot's clock: a picture every 1/rate_hz s of robot time,
+    taken from `snapshot()` (the world at that instant), rendered by `render(snapshot)` on a
+    worker thread and delivered `latency_s` after it was taken.
+
+    `poll()` (a tick hook, before every tick) takes the pictures that are due. `latest()`
+    returns the newest delivered one and never waits for the worker: a picture still being
+    rendered when it is due is rendered again from its snapshot (render is a pure function of
+    it), so what a run sees depends only on robot time. `late` counts those; with a latency of
+    a few ticks it stays 0 or near it, with no latency every picture is late.
+    `longest_latest_s` is the longest a call to latest() took (wall clock, s).
+    """
+
+    MAX_PENDING = 64
+
+    def __init__(
+        self,
+        snapshot: Callable[[], Any],
+        render: Callable[[Any], np.ndarray],
+        clock: Clock,
+        *,
+        rate_hz: float = 30.0,
+        latency_s: float = 0.0,
+    ):
+        if not rate_hz > 0:
+            raise CameraError(f"camera: rate_hz must be > 0, got {rate_hz}")
+        if not latency_s >= 0:
+            raise CameraError(f"camera: latency_s must be >= 0, got {latency_s}")
+        self.snapshot = snapshot
+        self.render = render
+        self.clock = clock
+        self.period_s = 1.0 / rate_hz
+        self.latency_s = float(latency_s)
+        self.taken = 0
+        self.late = 0
+        self.longest_latest_s = 0.0
+        self._next_s: float | None = None
+        self._pending: deque[tuple[float, int, Any, Future]] = deque()
+        self._delivered: Frame | None = None
+        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="arborist-sim-camera")
+
+    def poll(self) -> None:
+        now = float(self.clock())
+        if self._next_s is None:
+            self._next_s = now
+        if now < self._next_s:
+            return
+        # A picture now (the world as it is now); after a gap longer than a period in robot
+        # time the schedule starts again from now instead of taking a burst.
+        self._next_s += self.period_s
+        if self._next_s <= now:
+            self._next_s = now + self.period_s
+        self.taken += 1
+        scene = self.snapshot()
+        self._pending.append((now, self.taken, scene, self._worker.submit(self.render, scene)))
+        while len(self._pending) > self.MAX_PENDING:
+            self._pending.popleft()[3].cancel()
+
+    def latest(self) -> Frame | None:
+        started = time.perf_counter()
+        now = float(self.clock())
+        due = None
+        while self._pending and self._pending[0][0] + self.latency_s <= now + 1e-9:
+            if due is not None:
+                due[3].cancel()
+            due = self._pending.popleft()
+        if due is not None:
+            taken_s, number, scene, job = due
+            if job.done() and not job.cancelled():
+                image = job.result()
+            else:
+                job.cancel()
+                self.late += 1
+                image = self.render(scene)
+            self._delivered = Frame(image, taken_s, number)
+        self.longest_latest_s = max(self.longest_latest_s, time.perf_counter() - started)
+        return self._delivered
+
+    def close(self) -> None:
+        for entry in self._pending:
+            entry[3].cancel()
+        self._pending.clear()
+        self._worker.shutdown(wait=True, cancel_futures=True)
+
+
+def open_frames(
+    spec: int | str | Path,
+    *,
+    clock: Clock,
+    world: Any = None,
+    camera_file: str | Path | None = None,
+    seed: int = 0,
+    rate_hz: float = 30.0,
+    latency_s: float = 0.0,
+) -> FrameSource:
+    """The frame source for a camera spec (as open_camera takes); see the module docstring.
+
+    rate_hz and latency_s apply to the simulated camera (its pictures per second of robot
+    time, and how long after being taken each is delivered, s).
+    """
+    if isinstance(spec, str) and spec == "sim":
+        camera = open_camera(spec, world=world, camera_file=camera_file, seed=seed)
+        return ScheduledCapture(
+            camera.snapshot, camera.render, clock, rate_hz=rate_hz, latency_s=latency_s
+        )
+    source = open_camera(spec)
+    if isinstance(source, VideoCaptureSource) and not Path(str(source.target)).is_file():
+        return FrameGrabber(source, clock)
+    return PolledFrames(source, clock)

@@ -9,6 +9,7 @@ the image as under a real lamp.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -71,6 +72,14 @@ def _prism(obj: WorldObject) -> tuple[np.ndarray, int]:
     bottom = np.column_stack([ring, np.zeros(n)])
     top = np.column_stack([ring, np.full(n, obj.height_m)])
     return np.vstack([bottom, top]), n
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A frozen view for one frame: the visible objects and the noise window's offset (px)."""
+
+    objects: tuple[WorldObject, ...]
+    noise_offset: tuple[int, int]
 
 
 class SimCamera:
@@ -243,18 +252,37 @@ class SimCamera:
             shade = float(self._brightness(top_centre, np.array([0.0, 0.0, 1.0]))[0])
             self._fill(image, pixels[n:], self._bgr(rgb, shade))
 
-    def render(self) -> np.ndarray:
-        """One BGR frame (height_px, width_px, 3) uint8 of the world as it is now."""
+    def snapshot(self) -> Scene:
+        """What the camera sees now, frozen: copies of the visible objects and the noise this
+        frame gets, so that `render(scene)` is a pure function (any thread, same picture)."""
+        objects = tuple(
+            dataclasses.replace(
+                o, position_m=o.position_m.copy(), velocity_m_s=o.velocity_m_s.copy()
+            )
+            for o in self.world.visible_objects()
+        )
+        return Scene(objects, self._noise_offset())
+
+    def _noise_offset(self) -> tuple[int, int]:
+        if self.settings.noise_sigma <= 0:
+            return (0, 0)
+        dy, dx = (int(v) for v in self._rng.integers(0, _NOISE_MARGIN, 2))
+        return (dy, dx)
+
+    def render(self, scene: Scene | None = None) -> np.ndarray:
+        """One BGR frame (height_px, width_px, 3) uint8 of the world as it is now, or of a
+        `snapshot()` taken earlier."""
+        scene = scene if scene is not None else self.snapshot()
         image = self._background.copy()
         eye = self.camera.position_m
-        objects = self.world.visible_objects()
+        objects = scene.objects
         order = sorted(
             objects, key=lambda o: -float(np.linalg.norm(eye - [*o.position_m, o.height_m / 2]))
         )
         for obj in order:
             self._draw_object(image, obj)
         if self.settings.noise_sigma > 0:
-            dy, dx = (int(v) for v in self._rng.integers(0, _NOISE_MARGIN, 2))
+            dy, dx = scene.noise_offset
             h, w = image.shape[:2]
             positive, negative = (n[dy : dy + h, dx : dx + w] for n in self._noise)
             cv2.add(image, positive, dst=image)

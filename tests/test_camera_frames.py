@@ -1,0 +1,168 @@
+"""The camera never blocks a tick: frames come from a capture thread (a live camera) or are
+taken in robot time and rendered off the tick (the sim camera, with a settable latency)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arborist.mission import MissionRun, validate_mission
+from arborist.vision.sources import FrameGrabber, ScheduledCapture
+from arborist.world import WORLDS_DIR, SimCamera, load_world
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSIONS = ROOT / "missions"
+
+
+class SlowCamera:
+    """Stands in for a webcam that delivers a frame every 50 ms (read() blocks until then)."""
+
+    def __init__(self):
+        self.count = 0
+        self.closed = threading.Event()
+
+    def read(self) -> np.ndarray:
+        time.sleep(0.05)
+        self.count += 1
+        return np.full((4, 4, 3), self.count % 256, np.uint8)
+
+    def close(self) -> None:
+        self.closed.set()
+
+
+def test_a_live_cameras_frames_are_read_on_a_thread_and_never_waited_for():
+    clock = time.monotonic
+    grabber = FrameGrabber(SlowCamera(), clock)
+    try:
+        started = time.perf_counter()
+        assert grabber.latest() is None  # nothing yet, and no waiting for it
+        assert time.perf_counter() - started < 0.01
+        deadline = time.monotonic() + 2.0
+        while grabber.latest() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        first = grabber.latest()
+        assert first is not None and first.number >= 1
+        took = []
+        for _ in range(20):
+            t = time.perf_counter()
+            frame = grabber.latest()
+            took.append(time.perf_counter() - t)
+        assert max(took) < 0.01  # a read that waited for the camera would take up to 50 ms
+        time.sleep(0.15)
+        later = grabber.latest()
+        assert later.number > frame.number and later.time_s > first.time_s
+        assert 0.0 <= later.age_s(clock()) < 0.2
+    finally:
+        grabber.close()
+
+
+def test_the_sim_camera_delivers_pictures_a_latency_after_they_were_taken():
+    world = load_world(WORLDS_DIR / "moving.yaml")
+    camera = SimCamera(world, *_sim_camera())
+    now = [0.0]
+    capture = ScheduledCapture(
+        camera.snapshot, camera.render, lambda: now[0], rate_hz=20.0, latency_s=0.1
+    )
+    try:
+        seen = []
+        for tick in range(40):  # 0.4 s at 100 Hz
+            now[0] = tick * 0.01
+            world.step(0.01)
+            capture.poll()
+            frame = capture.latest()
+            seen.append(None if frame is None else (frame.number, frame.time_s))
+        assert seen[:10] == [None] * 10  # the first picture (t=0) arrives at t=0.1
+        assert seen[10] == (1, 0.0)
+        number, taken_s = seen[-1]
+        assert taken_s == pytest.approx(0.39 - 0.1, abs=0.051) and number == 6
+        assert capture.taken == 8
+    finally:
+        capture.close()
+
+
+def test_a_sim_picture_is_the_same_whichever_thread_renders_it():
+    world = load_world(WORLDS_DIR / "moving.yaml")
+    camera = SimCamera(world, *_sim_camera())
+    scene = camera.snapshot()
+    world.step(0.5)  # the world moves on; the scene does not
+    assert np.array_equal(camera.render(scene), camera.render(scene))
+    assert not np.array_equal(camera.render(scene), camera.render(camera.snapshot()))
+
+
+def _sim_camera():
+    from arborist.world.camera_file import default_camera_path, load_sim_camera
+
+    return load_sim_camera(default_camera_path(), seed=0)
+
+
+def track_mission(tmp_path: Path, latency_s: float) -> Path:
+    text = (MISSIONS / "track.yaml").read_text()
+    text = text.replace("world: worlds/moving.yaml", f"world: {MISSIONS}/worlds/moving.yaml")
+    camera = "camera: {source: sim, calibration: cameras/sim_calibration.yaml}"
+    assert camera in text
+    text = text.replace(
+        camera,
+        f"camera: {{source: sim, calibration: {MISSIONS}/cameras/sim_calibration.yaml, "
+        f"latency_s: {latency_s}}}",
+    )
+    path = tmp_path / "track.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_tracking_with_a_100_ms_camera_latency_follows_and_no_tick_waits(tmp_path):
+    mission, issues = validate_mission(track_mission(tmp_path, 0.1))
+    assert issues == []
+    durations = []
+    with MissionRun(mission, device="sim", report_path=tmp_path / "r.json") as run:
+        run.start()
+        while True:
+            started = time.perf_counter()
+            status = run.tick()
+            durations.append(time.perf_counter() - started)
+            ended = run.verdict(status)
+            if ended is not None:
+                break
+            run.robot.sleep(run.period_s)
+        capture = run.context.resource("camera").capture
+        late, taken, longest_s = capture.late, capture.taken, capture.longest_latest_s
+        result = run.finish(*ended)
+    assert result.outcome == "success", result.reason
+    (entry,) = result.report.to_dict()["objects"]
+    assert entry["done"]["mean_error_mm"] < 5.0 and entry["done"]["max_error_mm"] < 15.0
+    assert taken > 250  # 30 pictures a second for the run
+    # Getting the newest frame never waits for the camera: a picture the worker had not
+    # finished when it was due is rendered again in the tick (`late`, a millisecond or so,
+    # more on a busy machine), never waited for; no call came near a frame period (33 ms) and
+    # the median tick is far below one.
+    assert late < taken, (late, taken)
+    assert longest_s < 1 / 30, (longest_s, late, taken)
+    assert float(np.median(durations)) < 0.005
+
+
+def test_the_latency_is_deterministic_on_the_simulator(tmp_path):
+    errors = []
+    for _ in range(2):
+        mission, _ = validate_mission(track_mission(tmp_path, 0.1))
+        with MissionRun(mission, device="sim", report_path=tmp_path / "r.json") as run:
+            run.start()
+            result = run.finish(*run.loop())
+        errors.append(result.report.to_dict()["objects"][0]["done"])
+    assert errors[0] == errors[1]
+
+
+def test_camera_timing_fields_are_checked(tmp_path):
+    calibration = MISSIONS / "cameras" / "sim_calibration.yaml"
+    path = tmp_path / "m.yaml"
+    path.write_text(
+        "name: m\ndevice: mock\n"
+        f"camera: {{source: 0, calibration: {calibration}, latency_s: 0.1, max_age_s: -1}}\n"
+        "tree: succeed\n"
+    )
+    found = [i.message for i in validate_mission(path)[1]]
+    assert "camera: latency_s is a setting of the simulated camera (source: sim)" in found
+    assert "camera: max_age_s: expected a number from 0.001 to 60, got -1" in found
