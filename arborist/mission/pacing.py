@@ -3,8 +3,9 @@
 The loop ticks at deadlines `start + k * period` (robot time). After a tick it sleeps until the
 next deadline, so the tick's own duration is taken off the sleep (on the real board and the
 realtime simulator; on the lockstep simulator a tick takes no robot time, so nothing changes
-there). A tick whose work runs past the next deadline is *late*: the loop goes on at once, and
-after falling more than a whole period behind it re-anchors instead of bursting to catch up.
+there). A tick whose work runs past the next deadline is *late*: the loop goes on at once (the
+next pauses are shortened until it is back on schedule), and after falling more than
+`CATCH_UP_PERIODS` periods behind it re-anchors instead of bursting to catch up.
 `TickPacer.summary()` is what the run report records under `timing`.
 """
 
@@ -12,6 +13,9 @@ from __future__ import annotations
 
 import time
 from typing import Any
+
+CATCH_UP_PERIODS = 3
+"""How far behind (in periods) the loop still catches up; beyond, it starts again from now."""
 
 
 class TickPacer:
@@ -55,8 +59,9 @@ class TickPacer:
             return pause_s
         self.late += 1
         self.worst_overrun_s = max(self.worst_overrun_s, -pause_s)
-        if -pause_s > self.period_s:  # hopelessly behind: start the schedule again from now
+        if -pause_s > CATCH_UP_PERIODS * self.period_s:  # too far behind: start again from now
             self.deadline_s = now_s
+            self._lag_s = 0.0
         return 0.0
 
     def achieved_hz(self) -> float | None:
