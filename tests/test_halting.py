@@ -144,3 +144,30 @@ def test_the_moving_arm_really_moved_before_the_halt(tmp_path):
     home_deg = np.array([0.0, 45.0, 0.0])
     assert np.abs(np.degrees(halted_at) - home_deg).max() > 5.0  # it was moving, away from home
     assert np.degrees(np.abs(halted_at - np.radians([70.0, 20.0, 60.0]))).max() > 5.0
+
+
+def test_a_grasp_halted_while_closing_opens_the_gripper_again(tmp_path):
+    """The gripper goes back to its last state before the halted node: open, nothing held."""
+    from arborist.drivers import connect
+
+    path = tmp_path / "grasp.yaml"
+    path.write_text(
+        "name: grasp\ndevice: sim\nrate_hz: 100\n"
+        "blackboard: {target: {id: a, position_m: [0.2, 0.0, 0.015]}}\n"
+        "tree:\n  sequence:\n"
+        "    - selector: [{timeout: {seconds: 0.05, child: {grasp: {name: mover}}}}, succeed]\n"
+        "    - wait: {seconds: 1.0}\n"
+    )
+    mission, issues = validate_mission(path)
+    assert issues == []
+    with connect("sim", seed=0) as robot:
+        robot.open_gripper()
+        robot.sleep(1.0)
+        with MissionRun(mission, robot=robot) as run:
+            run.start()
+            outcome, _ = run.loop()
+            run.finish(outcome, "")
+        names = [c.name for c in robot.commands if c.name.endswith("_gripper")]
+        assert outcome == "success"
+        assert names == ["open_gripper", "close_gripper", "open_gripper"]
+        assert robot.status().gripper_opening > 0.9
