@@ -51,5 +51,11 @@ tree:
       - home
       - tare
       - detect: {objects: objects, min_objects: 1}
-      - for_each: {items: objects, as: target, on_failure: skip, child: {subtree: sort_one}}
+      # Each object is sorted in the subtree's own blackboard scope: it sees the object and the
+      # tare through its ports, and what it writes for itself stays inside.
+      - for_each:
+          items: objects
+          as: target
+          on_failure: skip
+          child: {subtree: {name: sort_one, ports: {target: target, tare: tare}}}
       - home
