@@ -75,10 +75,12 @@ def test_the_sim_camera_delivers_pictures_a_latency_after_they_were_taken():
             capture.poll()
             frame = capture.latest()
             seen.append(None if frame is None else (frame.number, frame.time_s))
-        assert seen[:10] == [None] * 10  # the first picture (t=0) arrives at t=0.1
-        assert seen[10] == (1, 0.0)
+        # Pictures start once someone looks (the first latest(), at t=0): the first is taken
+        # at the next tick (t=0.01) and arrives 0.1 s later.
+        assert seen[:11] == [None] * 11
+        assert seen[11] == (1, pytest.approx(0.01))
         number, taken_s = seen[-1]
-        assert taken_s == pytest.approx(0.39 - 0.1, abs=0.051) and number == 6
+        assert taken_s == pytest.approx(0.26) and number == 6
         assert capture.taken == 8
     finally:
         capture.close()

@@ -16,6 +16,7 @@ the newest `Frame` (image, capture time in the robot's clock, number) or None, a
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections import deque
@@ -251,7 +252,9 @@ class ScheduledCapture:
     taken from `snapshot()` (the world at that instant), rendered by `render(snapshot)` on a
     worker thread and delivered `latency_s` after it was taken.
 
-    `poll()` (a tick hook, before every tick) takes the pictures that are due. `latest()`
+    `poll()` (a tick hook, before every tick) takes the pictures that are due while someone is
+    looking (a `latest()` call within the last `IDLE_S` of robot time), so a run that does not
+    use the camera pays nothing for it. `latest()`
     returns the newest delivered one and never waits for the worker: a picture still being
     rendered when it is due is rendered again from its snapshot (render is a pure function of
     it), so what a run sees depends only on robot time. `late` counts those; with a latency of
@@ -260,6 +263,8 @@ class ScheduledCapture:
     """
 
     MAX_PENDING = 64
+    IDLE_S = 1.0
+    """Robot time after the last `latest()` call for which pictures are still taken, s."""
 
     def __init__(
         self,
@@ -285,10 +290,13 @@ class ScheduledCapture:
         self._next_s: float | None = None
         self._pending: deque[tuple[float, int, Any, Future]] = deque()
         self._delivered: Frame | None = None
+        self._wanted_until_s = -math.inf
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="arborist-sim-camera")
 
     def poll(self) -> None:
         now = float(self.clock())
+        if now > self._wanted_until_s:
+            return  # nobody is looking
         if self._next_s is None:
             self._next_s = now
         if now < self._next_s:
@@ -307,6 +315,7 @@ class ScheduledCapture:
     def latest(self) -> Frame | None:
         started = time.perf_counter()
         now = float(self.clock())
+        self._wanted_until_s = now + max(self.IDLE_S, 2 * (self.latency_s + self.period_s))
         due = None
         while self._pending and self._pending[0][0] + self.latency_s <= now + 1e-9:
             if due is not None:

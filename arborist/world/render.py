@@ -9,7 +9,7 @@ the image as under a real lamp.
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 import math
 from dataclasses import dataclass
 
@@ -255,13 +255,12 @@ class SimCamera:
     def snapshot(self) -> Scene:
         """What the camera sees now, frozen: copies of the visible objects and the noise this
         frame gets, so that `render(scene)` is a pure function (any thread, same picture)."""
-        objects = tuple(
-            dataclasses.replace(
-                o, position_m=o.position_m.copy(), velocity_m_s=o.velocity_m_s.copy()
-            )
-            for o in self.world.visible_objects()
-        )
-        return Scene(objects, self._noise_offset())
+        objects = []
+        for obj in self.world.visible_objects():
+            frozen = copy.copy(obj)
+            frozen.position_m = obj.position_m.copy()
+            objects.append(frozen)
+        return Scene(tuple(objects), self._noise_offset())
 
     def _noise_offset(self) -> tuple[int, int]:
         if self.settings.noise_sigma <= 0:
