@@ -177,3 +177,14 @@ def test_the_schema_knows_recover_conditions_and_subtree_calls():
     assert errors({"log": {"message": "x", "skip_iff": "n > 2"}})
     assert errors({"recover": {"on": {"grasp_missed": "retyr(2)"}, "child": "home"}})
     assert errors({"subtree": {"name": "pick", "port": {}}})
+
+
+def test_a_condition_on_a_subtree_call_adds_the_code_condition(tmp_path):
+    path = mission_file(
+        tmp_path,
+        "recover: {on: {condition: skip}, child: {subtree: {name: s, failure_if: 'n > 1'}}}",
+        "blackboard: {n: 2}\nsubtrees:\n  s: succeed\n",
+    )
+    assert validate_mission(path)[1] == []
+    result = run_mission(path, report_path=tmp_path / "r.json")
+    assert result.outcome == "success"

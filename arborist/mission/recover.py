@@ -149,8 +149,9 @@ def possible_failures(
     if spec.subtree is not None:
         body = subtrees.get(spec.subtree)
         if body is None or spec.subtree in via:
-            return frozenset({GENERIC})
-        return possible_failures(body, subtrees, (*via, spec.subtree))
+            return frozenset({GENERIC, *condition_failures(spec)})
+        inner = possible_failures(body, subtrees, (*via, spec.subtree))
+        return inner | condition_failures(spec)
     node_type = spec.node_type
     if node_type is None:
         return frozenset({GENERIC})
