@@ -19,10 +19,16 @@ sorting:
     - {colour: blue, weight: heavy, bin: bin-blue-heavy}
 subtrees:
   # Find the object again (it may have moved), go down to it and close the gripper on it;
-  # a missed grasp or an object that slips on the way up is retried from a fresh look.
+  # a missed grasp, an object dropped on the way up, one not found where it was or out of reach
+  # is tried again from a fresh look, three tries in all; any other failure ends this object.
   pick:
-    retry:
+    recover:
       attempts: 3
+      on:
+        grasp_missed: retry(2)
+        dropped: retry(2)
+        not_found: retry(2)
+        unreachable: retry(2)
       child:
         sequence:
           name: Pick up
@@ -45,5 +51,11 @@ tree:
       - home
       - tare
       - detect: {objects: objects, min_objects: 1}
-      - for_each: {items: objects, as: target, on_failure: skip, child: {subtree: sort_one}}
+      # Each object is sorted in the subtree's own blackboard scope: it sees the object and the
+      # tare through its ports, and what it writes for itself stays inside.
+      - for_each:
+          items: objects
+          as: target
+          on_failure: skip
+          child: {subtree: {name: sort_one, ports: {target: target, tare: tare}}}
       - home

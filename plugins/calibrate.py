@@ -20,6 +20,8 @@ class Calibrate(Skill):
     """Home an uncalibrated arm at the calibration pose; SUCCESS at once if it is calibrated."""
 
     type_name = "calibrate"
+    resources = ("arm",)
+    failure_codes = ("calibration_failed",)
     average_s = Param(float, 0.5, unit="s", minimum=0.05, maximum=10.0,
                       doc="how long the readings are averaged, before and after")  # fmt: skip
     store = Param(bool, True, doc="also store the home offsets in the board's flash")

@@ -24,6 +24,8 @@ class Grasp(MotionSkill):
     """
 
     type_name = "grasp"
+    resources = ("arm", "gripper")
+    failure_codes = ("grasp_missed",)
     min_opening = Param(float, 0.1, minimum=0.0, maximum=1.0,
                         doc="with a jaw sensor: opening below which nothing is held")  # fmt: skip
     min_mass_g = Param(float, 12.0, unit="g", minimum=0.0, maximum=1000.0,

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 from arborist.behaviours import Node, Status
+from arborist.behaviours.failures import GENERIC
 
 __all__ = ["MotionSkill", "Skill", "grasp_point", "object_id"]
 
@@ -31,25 +32,46 @@ def grasp_point(target: dict[str, Any], where: str) -> np.ndarray:
 
 
 class Skill(Node):
-    """A robot skill: a leaf node with helpers for the run report and the simulated cell."""
+    """A robot skill: a leaf node with helpers for the run report and the simulated cell.
 
-    def fail(self, reason: str, target: dict[str, Any] | None = None, **fields: Any) -> Status:
-        """Record a failure and return FAILURE.
+    Every skill can fail with `config` (a mission section it needs is missing).
+    """
+
+    failure_codes = ("config",)
+
+    def fail(
+        self,
+        reason: str,
+        target: dict[str, Any] | None = None,
+        *,
+        code: str = GENERIC,
+        **fields: Any,
+    ) -> Status:
+        """Record a failure with its reason code (one of the class's `failure_codes`) and
+        return FAILURE.
 
         With a target, the failure goes on the object's report entry (a retry failing the same
-        way counts `attempts` on the previous entry) and its `done` stage says placed: false
+        way, same node and code, counts `attempts` on the previous entry and keeps its latest
+        text) and its `done` stage says placed: false
         with this (latest) reason; a later successful place overwrites both.
         """
-        self.feedback_message = reason
+        super().fail(reason, code=code)
         if target is not None:
             oid = object_id(target)
             failures = self.context.report.object(oid)["failures"]
             last = failures[-1] if failures else None
-            if last is not None and last["reason"] == reason and last.get("node") == self.name:
-                last["attempts"] = last.get("attempts", 1) + 1  # a retry failing the same way
+            if (
+                last is not None
+                and last.get("node") == self.name
+                and last.get("code") == code
+                and (code != GENERIC or last["reason"] == reason)
+            ):
+                # a retry failing the same way (same node, same code): counted, latest text kept
+                last["attempts"] = last.get("attempts", 1) + 1
+                last["reason"] = reason
             else:
-                self.context.report.failed(oid, reason, node=self.name, **fields)
-            self.context.report.done(oid, placed=False, reason=reason)
+                self.context.report.failed(oid, reason, code=code, node=self.name, **fields)
+            self.context.report.done(oid, placed=False, reason=reason, code=code)
         else:
             self.context.log(reason, level="warning", node=self.name)
         return Status.FAILURE
@@ -71,6 +93,37 @@ class Skill(Node):
             return ""
         return f"needs the mission section(s) {', '.join(f'{s}:' for s in absent)}"
 
+    def open_camera(self) -> None:
+        """Open the mission's camera (if it has one) before the first tick: for setup()."""
+        context = self._context
+        rig = context.resources.get("camera") if context is not None else None
+        if rig is not None:
+            rig.open()
+
+    def fresh_frame(
+        self, rig: Any, max_age_s: float = 0.0, target: dict[str, Any] | None = None
+    ) -> Any:
+        """The newest camera frame (arborist.vision.sources.Frame) no older than `max_age_s`
+        (0: the camera section's max_age_s), or a Status: RUNNING while waiting for one (for
+        that long after the node started), then FAILURE with code `stale_frame`. Never waits
+        for the camera within a tick."""
+        limit_s = max_age_s or rig.max_age_s
+        now = self.context.now()
+        if self.status != Status.RUNNING:
+            self._frame_wait_from_s = now
+        frame = rig.frame()
+        if frame is not None and frame.age_s(now) <= limit_s:
+            return frame
+        if now - self._frame_wait_from_s <= limit_s:
+            self.feedback_message = "waiting for a camera frame"
+            return Status.RUNNING
+        newest = "none yet" if frame is None else f"{frame.age_s(now):.3f} s old"
+        return self.fail(
+            f"no camera frame newer than {limit_s:g} s (newest: {newest})",
+            target,
+            code="stale_frame",
+        )
+
     def schedule_gains(self, mass_g: float, target: dict[str, Any] | None = None) -> Status:
         """Send the gain schedule's gains for a held payload of `mass_g` g (0: empty gripper).
 
@@ -83,7 +136,7 @@ class Skill(Node):
         try:
             entry = apply_for_payload(self.context.robot, mass_g)
         except GainScheduleError as error:
-            return self.fail(f"no gains for this payload: {error}", target)
+            return self.fail(f"no gains for this payload: {error}", target, code="no_gains")
         if target is not None:
             self.context.report.object(object_id(target))["gains"] = entry
         return Status.SUCCESS
@@ -101,7 +154,14 @@ class Skill(Node):
 
 
 class MotionSkill(Skill):
-    """A skill that moves the arm: plan with `start_motion`, then `follow()` each tick."""
+    """A skill that moves the arm: plan with `start_motion`, then `follow()` each tick.
+
+    It commands the arm (`resources`), so a halt holds the arm where it is; a motion that does
+    not settle fails with `not_settled`.
+    """
+
+    resources = ("arm",)
+    failure_codes = ("not_settled",)
 
     def start_motion(self, waypoints_rad: list[np.ndarray], **settle: Any) -> None:
         """Plan the fastest chain of moves through the waypoints from the present pose."""

@@ -37,7 +37,7 @@ def test_a_drop_during_transfer_is_seen_by_the_load_cells(dropped_in_transfer):
     records = {o["truth"]["object"]: o for o in h.report.to_dict()["objects"] if "truth" in o}
     entry = records[h.dropped]
     (failure,) = entry["failures"]
-    assert failure["node"] == "place" and failure["code"] == "object_dropped"
+    assert failure["node"] == "place" and failure["code"] == "dropped"
     assert failure["reason"].startswith("object dropped: nothing held on arrival")
     assert "the load cells weigh" in failure["reason"]
     assert entry["done"]["placed"] is False

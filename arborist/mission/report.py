@@ -6,9 +6,11 @@ Skills record what happened to each object through `context.report`:
     context.report.measured("obj-3", mass_g=48.2)
     context.report.decided("obj-3", bin="green-heavy")
     context.report.done("obj-3", placed_at_m=[...])
-    context.report.failed("obj-3", "grasp slipped", node="grasp")
+    context.report.failed("obj-3", "grasp missed: ...", code="grasp_missed", node="grasp")
 
 Each call stamps the robot time (`t_s`) and merges the fields into that stage of the object.
+A failure carries its reason text and its machine-readable code; in the JSON each object also
+lists `codes`: the distinct codes of its failures, in the order they first happened.
 """
 
 from __future__ import annotations
@@ -41,6 +43,11 @@ def _jsonable(value: Any) -> Any:
     return repr(value)
 
 
+def _with_codes(record: dict[str, Any]) -> dict[str, Any]:
+    codes = dict.fromkeys(f.get("code", "failed") for f in record.get("failures", []))
+    return {**record, "codes": list(codes)}
+
+
 class RunReport:
     """Collects a run's record; `to_dict()` is the JSON document, `write(path)` saves it."""
 
@@ -58,6 +65,8 @@ class RunReport:
         self.log: list[dict[str, Any]] = []
         self.node_status_counts: list[dict[str, Any]] = []
         self.errors: list[str] = []
+        self.timing: dict[str, Any] | None = None
+        """How the ticks kept the rate (arborist.mission.pacing), when the run looped."""
         self.extra: dict[str, Any] = {}
         #: called as listener(event, object_id, fields) for every object call (the recording)
         self.listeners: list[Callable[[str, str, dict[str, Any]], None]] = []
@@ -99,12 +108,13 @@ class RunReport:
         """What was finally done with the object."""
         self._stage("done", object_id, fields)
 
-    def failed(self, object_id: str, reason: str, **fields: Any) -> None:
-        """A failure while handling the object (there may be several, e.g. retried grasps)."""
-        failure = {"reason": reason, "t_s": self._now(), **fields}
-        self.object(object_id)["failures"].append(failure)
+    def failed(self, object_id: str, reason: str, *, code: str = "failed", **fields: Any) -> None:
+        """A failure while handling the object (there may be several, e.g. retried grasps):
+        its text, its reason code (e.g. "grasp_missed") and any other fields."""
+        entry = {"reason": reason, "code": code, "t_s": self._now(), **fields}
+        self.object(object_id)["failures"].append(entry)
         for listener in self.listeners:
-            listener("failed", str(object_id), failure)
+            listener("failed", str(object_id), entry)
 
     def note(self, message: str, **fields: Any) -> None:
         """A line in the run log, stamped with robot time."""
@@ -121,10 +131,11 @@ class RunReport:
                 "reason": self.reason,
                 "duration_s": self.duration_s,
                 "ticks": self.ticks,
-                "objects": list(self.objects.values()),
+                "objects": [_with_codes(record) for record in self.objects.values()],
                 "nodes": self.node_status_counts,
                 "log": self.log,
                 "errors": self.errors,
+                **({"timing": self.timing} if self.timing is not None else {}),
                 **self.extra,
             }
         )

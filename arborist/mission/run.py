@@ -28,6 +28,7 @@ from arborist.mission.build import build_tree
 from arborist.mission.context import Context
 from arborist.mission.errors import Issue
 from arborist.mission.load import Mission, Trust
+from arborist.mission.pacing import TickPacer
 from arborist.mission.registry import Registry
 from arborist.mission.report import RunReport
 from arborist.mission.runfiles import ReportLock, RunFileError, check_target, clear_run_files
@@ -330,9 +331,15 @@ class Runner:
         return f"{_describe(leaf)} failed: {message}"
 
     def halt(self) -> None:
-        """Terminate running nodes (their terminate() runs) without ticking further."""
-        if self.root.status is Status.RUNNING:
-            self.root.stop(Status.INVALID)
+        """Halt running nodes (each stops what it commands, then its terminate() runs), then
+        close what the run's sections opened (context.closers: a camera's capture thread)."""
+        try:
+            if self.root.status is Status.RUNNING:
+                self.root.stop(Status.INVALID)
+        finally:
+            closers, self.context.closers = self.context.closers, []
+            for close in reversed(closers):
+                close()
 
     def status_counts(self) -> list[dict[str, Any]]:
         rows = []
@@ -581,12 +588,24 @@ class MissionRun:
         return None
 
     def loop(self) -> tuple[str, str]:
-        """Tick at the mission's rate_hz in robot time until it ends: (outcome, reason)."""
-        while True:
-            ended = self.verdict(self.tick())
-            if ended is not None:
-                return ended
-            self.robot.sleep(self.period_s)
+        """Tick at the mission's rate_hz in robot time until it ends: (outcome, reason).
+
+        Ticks keep deadlines (next = previous + period), so a tick's own duration comes off the
+        sleep; the report's `timing` has the rate achieved, late ticks and the worst overrun.
+        """
+        robot = self.robot
+        pacer = TickPacer(self.period_s, float(robot.now()))
+        try:
+            while True:
+                pacer.tick_started(float(robot.now()))
+                ended = self.verdict(self.tick())
+                if ended is not None:
+                    return ended
+                pause_s = pacer.tick_ended(float(robot.now()))
+                if pause_s > 0.0:
+                    robot.sleep(pause_s)
+        finally:
+            self.report.timing = pacer.summary()
 
     # ---------------------------------------------------------------- ending
     def fail(self, error: BaseException) -> RunResult:
