@@ -76,9 +76,7 @@ def test_the_cli_exits_0_when_all_pass_and_1_when_a_row_fails(tmp_path, monkeypa
     assert main(["device", "check", "--sim-fault", "stuck:2", "--no-limits"]) == 1
     out = capsys.readouterr().out
     assert "failed: encoders" in out
-    with pytest.raises(SystemExit) as exit_info:
-        main(["device", "check", "--sim-fault", "bogus:1"])
-    assert exit_info.value.code == 2
+    assert main(["device", "check", "--sim-fault", "bogus:1"]) == 2  # a usage error
     assert "unknown simulator fault 'bogus'" in capsys.readouterr().err
 
 

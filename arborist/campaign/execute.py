@@ -76,6 +76,9 @@ def execute(
         observers=observers,
         view=view,
         record=record,
+        # Each case is a freshly powered simulated arm (homed at set-up), never one whose flash
+        # an earlier case or run saved: cases stay independent of the order they run in.
+        device_options={"persist": False} if case.device == "sim" else None,
     )
     try:
         run.start()
