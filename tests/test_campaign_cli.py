@@ -87,3 +87,20 @@ def test_the_testing_kit_campaign_asserts_rates_and_reasons(tmp_path) -> None:
     assert "device_disconnected 2" in message
     assert "arborist run missions/sort.yaml --device mock --seed 0" in message
     assert f"--faults {tmp_path / 'lost' / 'faults.yaml'}" in message
+
+
+def test_the_docs_campaign_test_runs_as_written(tmp_path) -> None:
+    """docs/campaigns.md's test, loaded as a module and run on 3 seeds in this process (the
+    guide's 500 seeds on a cluster are what bench/bench_campaign.py and the guide measured)."""
+    import importlib.util
+
+    guide = (ROOT / "docs" / "campaigns.md").read_text()
+    block = guide.split("<!-- test: the kit's campaign -->\n```python\n", 1)[1].split("```", 1)[0]
+    path = tmp_path / "test_from_guide.py"
+    path.write_text(block)
+    spec = importlib.util.spec_from_file_location("test_from_guide", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert len(module.SEEDS) == 500
+    module.SEEDS, module.WORKERS = range(3), 0
+    module.test_the_sort_tree_survives_slips(tmp_path / "rows")

@@ -2,8 +2,19 @@
 
 from __future__ import annotations
 
-__all__ = ["CampaignError"]
+__all__ = ["CampaignError", "require"]
 
 
 class CampaignError(ValueError):
     """Bad campaign input; the message names the file:line:col or the option and its value."""
+
+
+def require(module: str) -> None:
+    """CampaignError naming the install command when an optional campaign library is absent."""
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        raise CampaignError(
+            f"campaigns need the '{module}' package: pip install 'arborist[campaign]' "
+            "(distributed and pyarrow)"
+        )

@@ -24,12 +24,12 @@ from pathlib import Path
 from typing import Any
 
 from arborist.campaign.cases import CampaignSpec, Case
-from arborist.campaign.errors import CampaignError
+from arborist.campaign.errors import CampaignError, require
 from arborist.campaign.execute import run_case
 from arborist.campaign.result import CampaignResult
 from arborist.campaign.store import ResultStore
 
-__all__ = ["default_workers", "run_campaign"]
+__all__ = ["default_workers", "local_cluster", "run_campaign"]
 
 IN_FLIGHT_PER_WORKER = 3
 """Cases submitted ahead per worker: enough to keep it busy, few enough to stay small."""
@@ -85,9 +85,35 @@ class _Progress:
 
 
 @contextmanager
+def local_cluster(workers: int) -> Iterator[Any]:
+    """A Dask LocalCluster of `workers` single-thread worker processes, closed on exit.
+
+    Its workers start without Dask's MALLOC_TRIM_THRESHOLD_=65536 (glibc's own trimming
+    instead): trimming the heap on every free costs a simulator run about 10 % more CPU in
+    system time (measured on the sort mission), and a case holds little memory.
+    """
+    require("distributed")
+    import dask
+    from distributed import LocalCluster
+
+    unset = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+    with dask.config.set(unset):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address="127.0.0.1:0",  # any free port: 8787 may be taken
+            silence_logs=logging.ERROR,
+        )
+    with cluster:
+        yield cluster
+
+
+@contextmanager
 def _client(workers: int, scheduler: str | None) -> Iterator[tuple[Any, int]]:
     """A Dask client and its worker count; a LocalCluster it started is closed on exit."""
-    from distributed import Client, LocalCluster
+    require("distributed")
+    from distributed import Client
 
     with ExitStack() as stack:
         if scheduler is not None:
@@ -100,15 +126,7 @@ def _client(workers: int, scheduler: str | None) -> Iterator[tuple[Any, int]]:
                 client.wait_for_workers(1, timeout=60)
                 count = len(client.scheduler_info().get("workers", {}))
         else:
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=logging.ERROR,
-                )
-            )
+            cluster = stack.enter_context(local_cluster(workers))
             client = stack.enter_context(Client(cluster))
             count = workers
         yield client, max(1, count)

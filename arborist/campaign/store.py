@@ -21,6 +21,8 @@ import uuid
 from pathlib import Path
 from typing import Any
 
+from arborist.campaign.errors import require
+
 __all__ = ["ResultStore", "case_schema", "object_schema"]
 
 _COORDS = [
@@ -66,6 +68,7 @@ _OBJECT = [
 
 
 def _schema(columns: list[tuple[str, str]]) -> Any:
+    require("pyarrow")
     import pyarrow as pa
 
     types = {
