@@ -2,16 +2,18 @@
 against a bare `MissionRun` loop in one process.
 
 Each round runs the same cases (missions/sort.yaml on the simulator, seeds 0..N-1, the default
-world) three ways, interleaved: bare (the validated mission loaded once, then MissionRun start /
-loop / finish per case, nothing else, with no cluster alive), a campaign on a 1-worker cluster
-and one on a 2-worker cluster (run_campaign against the cluster's scheduler, into a fresh
-store, so every case runs). Each cluster is started and warmed (the mission loaded and run once
-on each worker, as the bare loop is warmed) before its timing and closed after it; the
-start-up is printed apart, as a fixed cost per campaign. Beside wall time, the CPU time per
-case is printed (of the runs, and of this process: client, scheduler thread and store); it
-depends less on what else the machine runs. Targets: 2 workers >= 1.8x the cases per second of
-1 (this machine has 2 cores) and the campaign's wall time per case on 1 worker <= 5 % over
-bare. On a shared machine look at the spread over rounds and at the CPU figures.
+world) four ways, interleaved: bare (the validated mission loaded once, then MissionRun start /
+loop / finish per case, nothing else, with no cluster alive), the campaign in this process
+(workers=0: the campaign's own work per case, fault draw, referee and store, without Dask),
+a campaign on a 1-worker cluster and one on a 2-worker cluster (run_campaign against the
+cluster's scheduler; every run into a fresh store, so every case runs). Each cluster is
+started and warmed (the mission loaded and run once on each worker, as the bare loop is
+warmed) before its timing and closed after it; the start-up is printed apart, as a fixed cost
+per campaign. Beside wall time, the CPU time per case is printed (of the runs, and of this
+process: client, scheduler thread and store); it depends less on what else the machine runs.
+Targets: 2 workers >= 1.8x the cases per second of 1 (this machine has 2 cores) and the
+campaign's wall time per case on 1 worker <= 5 % over bare. On a shared machine look at the
+spread over rounds and at the CPU figures.
 
     python bench/bench_campaign.py [--cases 24] [--rounds 3] [--short]
 """
@@ -45,6 +47,18 @@ def bare(mission, seeds: range) -> tuple[float, float]:
         run.finish(outcome, reason)
         if outcome != "success":
             sys.exit(f"seed {seed}: the mission ended '{outcome}': {reason}")
+    return time.perf_counter() - start, time.process_time() - cpu
+
+
+def in_process(spec) -> tuple[float, float]:
+    """(wall s, CPU s) for the campaign's cases run in this process (workers=0)."""
+    from arborist.campaign import run_campaign
+
+    start, cpu = time.perf_counter(), time.process_time()
+    with tempfile.TemporaryDirectory() as folder:
+        result = run_campaign(spec, folder, workers=0)
+    if result.ran != len(spec.seeds):
+        sys.exit(f"expected {len(spec.seeds)} cases to run, {result.ran} did")
     return time.perf_counter() - start, time.process_time() - cpu
 
 
@@ -120,7 +134,7 @@ def main() -> None:
     world = spec.worlds[0]
     mission = load_mission_for(MISSION, world, {})
     bare(mission, range(1))  # imports and first-run costs out of the timing
-    wall: dict[str, list[float]] = {"bare": [], "1 worker": [], "2 workers": []}
+    wall: dict[str, list[float]] = {"bare": [], "in process": [], "1 worker": [], "2 workers": []}
     cpu: dict[str, list[float]] = {name: [] for name in wall}  # runs (bare) or workers
     client_cpu: dict[str, list[float]] = {name: [] for name in wall}
     startup: dict[int, tuple[float, float]] = {}
@@ -129,6 +143,8 @@ def main() -> None:
         for name in wall:
             if name == "bare":
                 (w, c), here = bare(mission, seeds), 0.0
+            elif name == "in process":
+                (w, c), here = in_process(spec), 0.0
             else:
                 n = int(name[0])
                 cluster = Cluster(n, world)
@@ -159,6 +175,7 @@ def main() -> None:
     )
     cpu_total_overhead = cpu_total / statistics.median(cpu["bare"]) - 1
     speedup, overhead = statistics.median(speedups), statistics.median(overheads)
+    own = [c / b - 1 for c, b in zip(cpu["in process"], cpu["bare"], strict=True)]
     print(
         f"2 workers vs 1: {speedup:.2f}x (rounds: {', '.join(f'{s:.2f}' for s in speedups)}); "
         f"target >= {TARGET_SPEEDUP}x: {'meets' if speedup >= TARGET_SPEEDUP else 'MISSES'}"
@@ -167,6 +184,10 @@ def main() -> None:
         f"campaign on 1 worker vs bare MissionRun: {overhead:+.1%} per case (rounds: "
         f"{', '.join(f'{o:+.1%}' for o in overheads)}); target <= {TARGET_OVERHEAD:.0%}: "
         f"{'meets' if overhead <= TARGET_OVERHEAD else 'MISSES'}"
+    )
+    print(
+        f"  the campaign's own work per case (in process, CPU): {statistics.median(own):+.1%} "
+        f"(rounds: {', '.join(f'{o:+.1%}' for o in own)})"
     )
     print(
         f"  in CPU time: the worker {cpu_overhead:+.1%}, with the client, scheduler and store "
