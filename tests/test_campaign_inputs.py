@@ -243,3 +243,13 @@ def test_the_summary_counts_rates_reasons_and_ranks_the_worst(tmp_path) -> None:
     for png in ("cycle_time.png", "mass_error.png", "success_by_g_x.png"):
         assert f"]({png})" in body
         assert (tmp_path / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_case_whose_mission_differs_where_it_runs_stops_the_campaign(tmp_path) -> None:
+    from arborist.campaign import run_campaign
+    from arborist.campaign.errors import CaseFailedError
+
+    spec = CampaignSpec.build(MISSION, seeds="0:2", worlds=[WORLD])
+    spec.mission_digest = "0" * 64  # as if the client had another copy of the mission
+    with pytest.raises(CaseFailedError, match="copy of the mission differs"):
+        run_campaign(spec, tmp_path, workers=0)

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
-__all__ = ["CampaignError", "require"]
+__all__ = ["CampaignError", "CaseFailedError", "require"]
 
 
 class CampaignError(ValueError):
     """Bad campaign input; the message names the file:line:col or the option and its value."""
+
+
+class CaseFailedError(CampaignError):
+    """A case could not be run at all (a worker's copy differs, a bug in the referee); not a
+    failed run, which is a row like any other."""
 
 
 def require(module: str) -> None:

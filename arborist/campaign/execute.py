@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from arborist.campaign.cases import Case, mission_digest
-from arborist.campaign.errors import CampaignError
+from arborist.campaign.errors import CampaignError, CaseFailedError
 
 __all__ = ["execute", "load_mission_for", "run_case"]
 
@@ -64,7 +64,7 @@ def execute(
 
     mission = load_mission_for(case.mission, case.world, case.params)
     if mission_digest(mission) != case.mission_digest:
-        raise CampaignError(
+        raise CaseFailedError(
             f"{case.mission}: this machine's copy of the mission differs from the one the "
             f"campaign was started with (worker in {Path.cwd()})"
         )

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from arborist.campaign.cases import CampaignSpec, Case
-from arborist.campaign.errors import CampaignError, require
+from arborist.campaign.errors import CampaignError, CaseFailedError, require
 from arborist.campaign.execute import run_case
 from arborist.campaign.result import CampaignResult
 from arborist.campaign.store import ResultStore
@@ -132,9 +132,22 @@ def _client(workers: int, scheduler: str | None) -> Iterator[tuple[Any, int]]:
         yield client, max(1, count)
 
 
+def _failed(case: Case, where: str, error: Exception) -> CaseFailedError:
+    return CaseFailedError(
+        f"case {case.index} (seed {case.seed}, world {case.world or '-'}) failed {where}: "
+        f"{type(error).__name__}: {error}"
+    )
+
+
 def _in_process(cases: list[Case]) -> Iterator[dict[str, Any]]:
     for case in cases:
-        yield run_case(case.to_dict())
+        try:
+            record = run_case(case.to_dict())
+        except CaseFailedError:
+            raise
+        except Exception as error:  # a bug in the referee, not a failed run
+            raise _failed(case, "in this process", error) from error
+        yield record
 
 
 def _on_cluster(cases: list[Case], client: Any, workers: int) -> Iterator[dict[str, Any]]:
@@ -159,13 +172,10 @@ def _on_cluster(cases: list[Case], client: Any, workers: int) -> Iterator[dict[s
             case = by_key.pop(future.key)
             try:
                 record = future.result()
-            except CampaignError:
+            except CaseFailedError:
                 raise
-            except Exception as error:
-                raise CampaignError(
-                    f"case {case.index} (seed {case.seed}, world {case.world or '-'}) failed on "
-                    f"a worker: {type(error).__name__}: {error}"
-                ) from error
+            except Exception as error:  # e.g. the worker lacks a file, or died
+                raise _failed(case, "on a worker", error) from error
             following = submit()
             if following is not None:
                 queue.add(following)
@@ -190,7 +200,7 @@ def run_campaign(
     workers: local worker processes (default: the cores; 0 runs in this process).
     scheduler: a Dask scheduler address (tcp://HOST:PORT) to use instead of a local cluster.
     progress: show a progress bar on stderr. on_case: called with each finished case's record
-    after it is buffered (tests use it to interrupt). CampaignError when a case cannot run on
+    after it is buffered (tests use it to interrupt). CaseFailedError when a case cannot run on
     a worker (e.g. the worker's copy of the mission differs).
     """
     if workers is not None and workers < 0:

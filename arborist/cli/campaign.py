@@ -51,6 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _campaign(args: argparse.Namespace) -> int:
     from arborist.campaign import CampaignError, CampaignSpec, Summary, run_campaign
     from arborist.campaign.cases import expand_worlds
+    from arborist.campaign.errors import CaseFailedError
     from arborist.campaign.overrides import parse_set
 
     out = args.out or Path("runs") / f"campaign-{args.mission.stem}"
@@ -75,7 +76,7 @@ def _campaign(args: argparse.Namespace) -> int:
         )
     except CampaignError as error:
         print(f"arborist: {error}", file=sys.stderr)
-        return EXIT_ERROR if "on a worker" in str(error) else EXIT_INVALID
+        return EXIT_ERROR if isinstance(error, CaseFailedError) else EXIT_INVALID
     except KeyboardInterrupt:
         print(
             f"arborist: interrupted; finished cases are stored in {out}; "
