@@ -253,3 +253,36 @@ def test_a_case_whose_mission_differs_where_it_runs_stops_the_campaign(tmp_path)
     spec.mission_digest = "0" * 64  # as if the client had another copy of the mission
     with pytest.raises(CaseFailedError, match="copy of the mission differs"):
         run_campaign(spec, tmp_path, workers=0)
+
+
+_VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(-5, 5), st.floats(allow_nan=True),
+    st.text(max_size=5), st.lists(st.floats(-1, 1), max_size=3),
+    st.sampled_from(["slip", "nudge", "remove", "push", "lose_device", "stuck_joint"]),
+)  # fmt: skip
+_KEYS = st.sampled_from(["kind", "probability", "objects", "offset_m", "to_m", "at_s",
+                         "height_m", "within_m", "joint", "duration_s", "other"])  # fmt: skip
+
+
+@given(st.one_of(
+    st.lists(st.dictionaries(_KEYS, _VALUES, max_size=6), max_size=4),
+    _VALUES,
+    st.text(max_size=40),
+))  # fmt: skip
+def test_any_fault_mix_is_read_or_refused_with_a_campaign_error(faults) -> None:
+    import tempfile
+
+    import yaml
+
+    text = faults if isinstance(faults, str) else yaml.safe_dump({"faults": faults})
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "mix.yaml"
+        path.write_text(text, encoding="utf-8")
+        try:
+            loaded = load_fault_mix(path)
+        except CampaignError as error:
+            assert str(error).startswith(str(path)), str(error)
+            return
+    for rule in loaded.rules:
+        assert 0 <= rule.probability <= 1
+    loaded.draw(0, ["a", "b"])

@@ -216,11 +216,15 @@ def mix_text(faults: dict[str, Any]) -> str:
 
 def load_fault_mix(path: str | Path) -> FaultMix:
     """Read and validate a fault mix file; CampaignError naming file:line:col when it is bad."""
+    import yaml
+
     try:
         raw = Path(path).read_bytes()
         data, locations = load_yaml(path)
     except YamlSyntaxError as error:
         raise CampaignError(str(error)) from None
+    except yaml.YAMLError as error:  # e.g. a control character, refused before parsing
+        raise CampaignError(f"{path}:1:1: not readable as YAML: {error}") from None
     except (OSError, UnicodeDecodeError) as error:
         raise CampaignError(f"{path}: cannot read the fault mix: {error}") from None
     return parse_fault_mix(data, locations, hashlib.sha256(raw).hexdigest())
