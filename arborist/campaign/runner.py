@@ -24,12 +24,12 @@ from pathlib import Path
 from typing import Any
 
 from arborist.campaign.cases import CampaignSpec, Case
-from arborist.campaign.errors import CampaignError
+from arborist.campaign.errors import CampaignError, CaseFailedError, require
 from arborist.campaign.execute import run_case
 from arborist.campaign.result import CampaignResult
 from arborist.campaign.store import ResultStore
 
-__all__ = ["default_workers", "run_campaign"]
+__all__ = ["default_workers", "local_cluster", "run_campaign"]
 
 IN_FLIGHT_PER_WORKER = 3
 """Cases submitted ahead per worker: enough to keep it busy, few enough to stay small."""
@@ -85,9 +85,35 @@ class _Progress:
 
 
 @contextmanager
+def local_cluster(workers: int) -> Iterator[Any]:
+    """A Dask LocalCluster of `workers` single-thread worker processes, closed on exit.
+
+    Its workers start without Dask's MALLOC_TRIM_THRESHOLD_=65536 (glibc's own trimming
+    instead): trimming the heap on every free costs a simulator run about 10 % more CPU in
+    system time (measured on the sort mission), and a case holds little memory.
+    """
+    require("distributed")
+    import dask
+    from distributed import LocalCluster
+
+    unset = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+    with dask.config.set(unset):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address="127.0.0.1:0",  # any free port: 8787 may be taken
+            silence_logs=logging.ERROR,
+        )
+    with cluster:
+        yield cluster
+
+
+@contextmanager
 def _client(workers: int, scheduler: str | None) -> Iterator[tuple[Any, int]]:
     """A Dask client and its worker count; a LocalCluster it started is closed on exit."""
-    from distributed import Client, LocalCluster
+    require("distributed")
+    from distributed import Client
 
     with ExitStack() as stack:
         if scheduler is not None:
@@ -100,23 +126,28 @@ def _client(workers: int, scheduler: str | None) -> Iterator[tuple[Any, int]]:
                 client.wait_for_workers(1, timeout=60)
                 count = len(client.scheduler_info().get("workers", {}))
         else:
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=logging.ERROR,
-                )
-            )
+            cluster = stack.enter_context(local_cluster(workers))
             client = stack.enter_context(Client(cluster))
             count = workers
         yield client, max(1, count)
 
 
+def _failed(case: Case, where: str, error: Exception) -> CaseFailedError:
+    return CaseFailedError(
+        f"case {case.index} (seed {case.seed}, world {case.world or '-'}) failed {where}: "
+        f"{type(error).__name__}: {error}"
+    )
+
+
 def _in_process(cases: list[Case]) -> Iterator[dict[str, Any]]:
     for case in cases:
-        yield run_case(case.to_dict())
+        try:
+            record = run_case(case.to_dict())
+        except CaseFailedError:
+            raise
+        except Exception as error:  # a bug in the referee, not a failed run
+            raise _failed(case, "in this process", error) from error
+        yield record
 
 
 def _on_cluster(cases: list[Case], client: Any, workers: int) -> Iterator[dict[str, Any]]:
@@ -141,13 +172,10 @@ def _on_cluster(cases: list[Case], client: Any, workers: int) -> Iterator[dict[s
             case = by_key.pop(future.key)
             try:
                 record = future.result()
-            except CampaignError:
+            except CaseFailedError:
                 raise
-            except Exception as error:
-                raise CampaignError(
-                    f"case {case.index} (seed {case.seed}, world {case.world or '-'}) failed on "
-                    f"a worker: {type(error).__name__}: {error}"
-                ) from error
+            except Exception as error:  # e.g. the worker lacks a file, or died
+                raise _failed(case, "on a worker", error) from error
             following = submit()
             if following is not None:
                 queue.add(following)
@@ -172,7 +200,7 @@ def run_campaign(
     workers: local worker processes (default: the cores; 0 runs in this process).
     scheduler: a Dask scheduler address (tcp://HOST:PORT) to use instead of a local cluster.
     progress: show a progress bar on stderr. on_case: called with each finished case's record
-    after it is buffered (tests use it to interrupt). CampaignError when a case cannot run on
+    after it is buffered (tests use it to interrupt). CaseFailedError when a case cannot run on
     a worker (e.g. the worker's copy of the mission differs).
     """
     if workers is not None and workers < 0:
