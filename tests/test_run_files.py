@@ -127,7 +127,7 @@ def test_two_live_runs_on_one_path(tmp_path):
     slow = write(
         tmp_path,
         "slow.yaml",
-        "device: mock\nrate_hz: 20\ntree: {wait: {seconds: 3}}\n",
+        "device: mock\nrate_hz: 20\ntree: {wait: {seconds: 12}}\n",  # outlasts a slow start-up
     )
     report = tmp_path / "r.json"
     env = {**os.environ, "ARBORIST_NO_VIEW": "1"}
@@ -147,7 +147,7 @@ def test_two_live_runs_on_one_path(tmp_path):
     assert first.returncode == 0, err
     assert second.returncode == EXIT_WRITE_ERROR and "in use by another live run" in second.stderr
     assert json.loads(report.read_text())["outcome"] == "success"
-    assert report.with_name("r.tree.jsonl").stat().st_size > 0
+    assert report.with_name("r.mcap").stat().st_size > 0
     assert not lock.exists()
 
 
@@ -160,13 +160,13 @@ def test_a_stale_lock_of_a_dead_run_is_taken_over(tmp_path):
 def test_a_rerun_removes_the_previous_report_and_recordings(tmp_path):
     report = tmp_path / "r.json"
     assert run_mission(FALLBACK, device="mock", report_path=report, record=True).exit_code == 0
-    tree = report.with_name("r.tree.jsonl")
-    assert tree.exists()
+    recording = report.with_name("r.mcap")
+    assert recording.exists()
     invalid = write(tmp_path, "bad.yaml", "tree: nosuchnode\n")
     result = run_mission(invalid, report_path=report, record=True)
     assert result.outcome == "invalid"
     assert json.loads(report.read_text())["outcome"] == "invalid"
-    assert not tree.exists()  # nothing of the previous run sits beside the new report
+    assert not recording.exists()  # nothing of the previous run sits beside the new report
 
 
 def test_a_failed_hid_run_leaves_the_sim_runs_files_alone(tmp_path):
@@ -174,7 +174,7 @@ def test_a_failed_hid_run_leaves_the_sim_runs_files_alone(tmp_path):
     assert good.returncode == 0, good.stderr
     sim_report = tmp_path / "runs/fallback-sim-0.json"
     before = {p.name: p.read_bytes() for p in (tmp_path / "runs").iterdir()}
-    assert "fallback-sim-0.tree.jsonl" in before
+    assert "fallback-sim-0.mcap" in before
     bad = arborist("run", FALLBACK, "--device", "hid", cwd=tmp_path)
     assert bad.returncode == 3 and "Traceback" not in bad.stderr
     assert json.loads((tmp_path / "runs/fallback-hid-0.json").read_text())["outcome"] == "error"
