@@ -49,6 +49,12 @@ def serve(web_host: str) -> int:
             app.listen = listen_on_host
             return app
 
+        def wait_for_websockets(self):
+            if self.websocket_pool:
+                self.zmq_stream.send(b"ok")
+            else:
+                self.ioloop.call_later(0.1, self.wait_for_websockets)
+
     bridge = Bridge(host=LOOPBACK)
     bridge.web_url = f"http://{shown_host(web_host)}:{bridge.fileserver_port}/static/"
     print(f"zmq_url={bridge.zmq_url}", flush=True)
