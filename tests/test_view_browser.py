@@ -29,17 +29,19 @@ from arborist.robot import RobotDescription
 from arborist.view import LiveView
 from arborist.view.arm_model import dh_frames
 from arborist.view.scene import (
+    _HALF_H,
     CAMERA_POSITION_M,
     CAMERA_TARGET_M,
-    PANEL_WIDTH_M,
-    _panel_pose,
-    row_pitch_m,
+    FOV_DEG,
+    PANEL_LEFT,
+    PANEL_TOP,
+    PANEL_WIDTH,
+    row_pitch,
 )
 
 ROBOT = RobotDescription.default()
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-FOV_DEG = 75.0  # meshcat's default camera
-SIZE = (1000, 700)
+SIZE = (1280, 800)
 
 pytestmark = pytest.mark.skipif(
     CHROMIUM is None and not os.environ.get("CI"),
@@ -168,6 +170,14 @@ def project(points: np.ndarray, width: int, height: int) -> np.ndarray:
     return np.stack([(x + 1) / 2 * width, (1 - y) / 2 * height], axis=1)
 
 
+def panel_px(top: float, bottom: float, width: int, height: int) -> np.ndarray:
+    """Pixel corners of the panel between `top` and `bottom` (camera units below its top edge):
+    the panel hangs under the camera, so this holds however the camera moves."""
+    xs = np.array([PANEL_LEFT, PANEL_LEFT + PANEL_WIDTH]) / _HALF_H / (width / height)
+    ys = (PANEL_TOP - np.array([top, bottom])) / _HALF_H
+    return np.array([[(x + 1) / 2 * width, (1 - y) / 2 * height] for x in xs for y in ys])
+
+
 def box(pixels: np.ndarray, margin: int, shape: tuple) -> tuple[slice, slice]:
     lo = np.floor(pixels.min(axis=0)).astype(int) - margin
     hi = np.ceil(pixels.max(axis=0)).astype(int) + margin
@@ -231,14 +241,9 @@ def test_arm_and_tree_panel_are_drawn_and_follow_the_state(tmp_path):
         arm_a = project(dh_frames(ROBOT, q_a)[:, :3, 3], w, h)
         arm_b = project(dh_frames(ROBOT, q_b)[:, :3, 3], w, h)
         arm_region = box(np.vstack([arm_a, arm_b]), 40, (h, w))
-        pose = _panel_pose()
-        pitch = row_pitch_m(4)
-        top, bottom = -1.5 * pitch, -5.5 * pitch  # the 4 rows, below the title and legend
-        corners = [(0, top), (PANEL_WIDTH_M, top), (0, bottom), (PANEL_WIDTH_M, bottom)]
-        panel_px = project(
-            np.array([(pose @ np.array([x, y, 0.0, 1.0]))[:3] for x, y in corners]), w, h
-        )
-        panel_region = box(panel_px, 2, (h, w))
+        pitch = row_pitch(4)
+        corners = panel_px(2.0 * pitch, 6.0 * pitch, w, h)  # the 4 rows, below title and legend
+        panel_region = box(corners, 2, (h, w))
 
         def arm_drawn(image):
             return orange_mask(image[arm_region]).sum() > 500

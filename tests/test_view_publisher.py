@@ -11,7 +11,7 @@ import py_trees
 from arborist.robot import RobotDescription
 from arborist.view import LiveView
 from arborist.view.backend import RecordingSink
-from arborist.view.scene import ROOT
+from arborist.view.scene import PANEL, ROOT
 
 ROBOT = RobotDescription.default()
 EXAMPLES = Path(__file__).resolve().parents[1] / "missions" / "examples"
@@ -104,7 +104,7 @@ def test_a_py_trees_root_sets_the_panel_and_its_statuses():
         view.publish_tree(root)
         view.flush()
         assert set(view.scene.statuses.values()) == {"SUCCESS"}
-    assert f"{ROOT}/tree/row_001/text" in sink.objects
+    assert f"{PANEL}/row_001/text" in sink.objects
 
 
 def test_world_and_camera_objects_of_the_other_packages_are_drawn():

@@ -12,7 +12,7 @@ from arborist.robot import RobotDescription
 from arborist.view.arm_model import dh_frames
 from arborist.view.backend import RecordingSink
 from arborist.view.colours import STATUS_COLOURS
-from arborist.view.scene import ROOT, Scene
+from arborist.view.scene import PANEL, ROOT, Scene
 from arborist.view.tree_panel import TreeLayout
 from arborist.view.world_state import (
     BinState,
@@ -102,14 +102,14 @@ def test_tree_rows_are_recoloured_only_when_their_status_changes(scene):
     root = _tree()
     layout = TreeLayout.from_root(root)
     scene.set_tree(layout)
-    rows = [p for p in scene.sink.objects if "/tree/row_" in p and p.endswith("/background")]
+    rows = [p for p in scene.sink.objects if "/arborist_tree/row_" in p and p.endswith("/background")]
     assert len(rows) == len(layout.rows) == 5
     root.tick_once()
     statuses = {node.id: node.status for node in root.iterate()}
     scene.sink.commands.clear()
     sent = scene.update_tree(statuses)
     assert sent == 4  # Sort, home, pick, grasp ran; place was never reached
-    by_id = {row.id: f"{ROOT}/tree/row_{k:03d}/background" for k, row in enumerate(layout.rows)}
+    by_id = {row.id: f"{PANEL}/row_{k:03d}/background" for k, row in enumerate(layout.rows)}
     home = next(r for r in layout.rows if r.name == "home")
     assert scene.sink.properties[(by_id[home.id], "color")][:3] == list(STATUS_COLOURS["SUCCESS"])
     assert scene.update_tree(statuses) == 0

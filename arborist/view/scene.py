@@ -36,10 +36,27 @@ from arborist.view.world_state import (
 )
 
 ROOT = "/meshcat/arborist"
-CAMERA_TARGET_M = (0.20, 0.06, 0.10)
-CAMERA_POSITION_M = (0.55, -0.42, 0.37)
-PANEL_HEIGHT_M = 0.40
-PANEL_WIDTH_M = 0.26
+#: the browser's camera; what hangs under it stays fixed on the screen (meshcat's orbit controls
+#: move this object)
+CAMERA_OBJECT = "/Cameras/default/rotated/<object>"
+#: the tree panel: a screen-fixed overlay under the camera, drawn over the scene
+PANEL = f"{CAMERA_OBJECT}/arborist_tree"
+#: the orbit target: right of the cell's centre, so the cell sits left of the panel on screen
+CAMERA_TARGET_M = (0.163, 0.074, 0.08)
+CAMERA_POSITION_M = (0.513, -0.13, 0.318)
+FOV_DEG = 75.0  # meshcat's camera (vertical field of view)
+#: the panel plane's distance in front of the camera, in camera units (only its ratio to the
+#: sizes below matters: the panel is drawn over everything, at any distance)
+PANEL_DEPTH = 1.0
+_HALF_H = PANEL_DEPTH * float(np.tan(np.radians(FOV_DEG / 2)))
+#: the panel's size and its top-left corner, as fractions of the half screen height (so it keeps
+#: its place and size on the screen for any window of width/height >= 1.45)
+PANEL_HEIGHT = 1.84 * _HALF_H
+PANEL_WIDTH = 0.80 * _HALF_H
+PANEL_LEFT = 0.64 * _HALF_H
+PANEL_TOP = 0.94 * _HALF_H
+#: drawn after everything (in three.js' transparent pass, highest order), ignoring depth
+PANEL_ORDER = 1000
 _TOL = 1e-7
 
 
@@ -111,9 +128,14 @@ class Scene:
     # ---- static parts -------------------------------------------------------------------
     def build(self, q_rad: Any | None = None, table: TableState | None = None) -> None:
         """Clear the scene and draw the camera view, table, arm (at q, default home) and gripper."""
-        self._delete(ROOT)
+        # The camera and the hidden grid first: the server replays its scene tree to a new
+        # browser in the order paths were first set, so these come before the meshes.
+        self._set_transform("/Cameras/default", np.eye(4))
         self._set_property("/Grid", "visible", False)
         self._set_property("/Axes", "visible", False)
+        self._delete(ROOT)
+        self._delete(PANEL)
+        self._layout = None
         self.set_view(CAMERA_POSITION_M, CAMERA_TARGET_M)
         self.update_table(table or TableState())
         for piece in arm_pieces(self.description, self.meshes):
@@ -136,11 +158,11 @@ class Scene:
         """
         target = np.asarray(target_m, dtype=float)
         offset = np.asarray(position_m, dtype=float) - target
-        self._set_transform(ROOT, translation(-target))
         self._set_transform("/Cameras/default", np.eye(4))
         # the viewer's camera sits in a y-up frame rotated +90 deg about x: (x, y, z) -> (x, -z, y)
         local = [float(offset[0]), float(offset[2]), float(-offset[1])]
-        self._set_property("/Cameras/default/rotated/<object>", "position", local)
+        self._set_property(CAMERA_OBJECT, "position", local)
+        self._set_transform(ROOT, translation(-target))
 
     def _draw_piece(self, piece: Piece) -> None:
         path = f"{ROOT}/arm/frame_{piece.frame}/{piece.name}"
@@ -189,52 +211,61 @@ class Scene:
 
     # ---- tree panel -------------------------------------------------------------------
     def set_tree(self, layout: TreeLayout) -> None:
-        """Draw the panel for a tree (every row idle); a no-op for the layout already shown."""
+        """Draw the panel for a tree (every row idle); a no-op for the layout already shown.
+
+        The panel hangs under the browser's camera (PANEL), top right of the screen, and is drawn
+        over the scene: no part of the cell, and no frustum line, ever hides a row.
+        """
         if self._layout == layout:
             return
-        self._delete(f"{ROOT}/tree")
+        self._delete(PANEL)
         self._layout = layout
         self._statuses = {}
         self._row_paths = {}
-        self._set_transform(f"{ROOT}/tree", _panel_pose())
-        pitch = row_pitch_m(len(layout.rows))
+        self._set_transform(PANEL, translation((PANEL_LEFT, PANEL_TOP, -PANEL_DEPTH)))
+        pitch = row_pitch(len(layout.rows))
         self._draw_title(pitch, 0.85 * pitch)
         geometry = _row_geometry(layout)
         for k, (row, (x, width, height)) in enumerate(zip(layout.rows, geometry, strict=True)):
-            path = f"{ROOT}/tree/row_{k:03d}"
+            path = f"{PANEL}/row_{k:03d}"
             self._draw_label(path, row.name, width, height, colours.STATUS_COLOURS["INVALID"])
-            self._set_transform(path, translation((x, -(k + 2) * pitch, 0.0)))
+            self._set_transform(path, translation((x, -(k + 2.5) * pitch, 0.0)))
             self._row_paths[row.id] = f"{path}/background"
             self._statuses[row.id] = "INVALID"
 
     def _draw_title(self, pitch: float, row_h: float) -> None:
-        self._draw_label(f"{ROOT}/tree/title", "behaviour tree", PANEL_WIDTH_M, row_h, (1, 1, 1))
-        self._set_transform(f"{ROOT}/tree/title", translation((PANEL_WIDTH_M / 2, 0.0, 0.0)))
+        self._draw_label(f"{PANEL}/title", "behaviour tree", PANEL_WIDTH, row_h, (1, 1, 1))
+        self._set_transform(f"{PANEL}/title", translation((PANEL_WIDTH / 2, -0.5 * pitch, 0.0)))
         legend = ("RUNNING", "SUCCESS", "FAILURE", "INVALID")
-        width = PANEL_WIDTH_M / len(legend)
+        width = PANEL_WIDTH / len(legend)
         for i, status in enumerate(legend):
             text = "idle" if status == "INVALID" else status.lower()
-            path = f"{ROOT}/tree/legend_{text}"
+            path = f"{PANEL}/legend_{text}"
             self._draw_label(path, text, 0.95 * width, 0.8 * row_h, colours.STATUS_COLOURS[status])
-            self._set_transform(path, translation(((i + 0.5) * width, -pitch, 0.0)))
+            self._set_transform(path, translation(((i + 0.5) * width, -1.5 * pitch, 0.0)))
 
     def _draw_label(
-        self, path: str, text: str, width_m: float, height_m: float, rgb: tuple[float, ...]
+        self, path: str, text: str, width: float, height: float, rgb: tuple[float, ...]
     ) -> None:
         """A label: a plain coloured card (`path`/background) with the text in front of it.
 
         The status colour is a property of the untextured card: browsers that connect later get
         it replayed after the card, which textured meshes (loaded asynchronously) would lose.
+        Both are flat, ignore depth and are drawn last (the text after its card).
         """
-        card = g.Mesh(
-            g.Box([width_m, height_m, 0.002]), g.MeshBasicMaterial(color=colours.to_hex(rgb))
+        overlay = {"transparent": True, "depthTest": False, "depthWrite": False}
+        card = _OverlayMesh(
+            g.Box([width, height, 1e-4]),
+            g.MeshBasicMaterial(color=colours.to_hex(rgb), **overlay),
+            PANEL_ORDER,
         )
         self._set_object(f"{path}/background", card)
-        png = _label_png(text, *_label_size_px(width_m, height_m))
+        png = _label_png(text, *_label_size_px(width, height))
         texture = g.ImageTexture(g.PngImage(png))
-        material = g.MeshBasicMaterial(map=texture, transparent=True, side=0)  # front only
-        self._set_object(f"{path}/text", g.Mesh(g.Box([width_m, height_m, 0.001]), material))
-        self._set_transform(f"{path}/text", translation((0.0, 0.0, 0.002)))
+        material = g.MeshBasicMaterial(map=texture, side=0, **overlay)  # front only
+        self._set_object(
+            f"{path}/text", _OverlayMesh(g.Box([width, height, 1e-4]), material, PANEL_ORDER + 1)
+        )
 
     def update_tree(self, statuses: Mapping[Any, Any]) -> int:
         """Recolour the rows whose status changed (keys: node id or name); returns commands."""
@@ -392,31 +423,14 @@ class Scene:
         return self.messages - before
 
 
-def row_pitch_m(n_rows: int) -> float:
-    """Distance between panel rows (m): 3 cm, less when n_rows (plus title and legend) need it.
+def row_pitch(n_rows: int) -> float:
+    """Distance between panel rows (camera units at PANEL_DEPTH): 9 % of the half screen height,
+    less when n_rows (plus title and legend) need it.
 
-    Row k (0-based) is centred at y = -(k + 2) * pitch in the panel frame; the title is at 0.
+    Row k (0-based) is centred at y = -(k + 2.5) * pitch below the panel's top; the title at
+    -0.5 pitch, the legend at -1.5.
     """
-    return min(0.030, PANEL_HEIGHT_M / (n_rows + 2))
-
-
-def _panel_pose() -> np.ndarray:
-    """The panel's frame: x to the right and y up as seen from the default camera, z toward it.
-
-    Its origin (the panel's top-left corner) stands to the right of the arm in the default view.
-    """
-    target = np.asarray(CAMERA_TARGET_M, dtype=float)
-    view = target - np.asarray(CAMERA_POSITION_M, dtype=float)
-    view /= np.linalg.norm(view)
-    right = np.cross(view, np.array([0.0, 0.0, 1.0]))
-    right /= np.linalg.norm(right)
-    up = np.cross(right, view)
-    pose = np.eye(4)
-    pose[:3, 0] = right
-    pose[:3, 1] = up
-    pose[:3, 2] = -view
-    pose[:3, 3] = target + 0.10 * right + 0.20 * up + 0.05 * view
-    return pose
+    return min(0.09 * _HALF_H, PANEL_HEIGHT / (n_rows + 2))
 
 
 LABEL_HEIGHT_PX = 40
@@ -432,13 +446,13 @@ def _label_png(text: str, width_px: int, height_px: int) -> bytes:
 
 
 def _row_geometry(layout: TreeLayout) -> list[tuple[float, float, float]]:
-    """(x centre, width, height) in m of each row of the panel."""
-    pitch = row_pitch_m(len(layout.rows))
+    """(x centre, width, height) of each row of the panel, in camera units at PANEL_DEPTH."""
+    pitch = row_pitch(len(layout.rows))
     deepest = max(1, max(r.depth for r in layout.rows))
-    indent = min(0.02, 0.25 * PANEL_WIDTH_M / deepest)
+    indent = min(0.05 * PANEL_WIDTH, 0.25 * PANEL_WIDTH / deepest)
     rows = []
     for row in layout.rows:
-        width = PANEL_WIDTH_M - indent * row.depth
+        width = PANEL_WIDTH - indent * row.depth
         rows.append((indent * row.depth + width / 2.0, width, 0.85 * pitch))
     return rows
 
@@ -514,6 +528,19 @@ def _object_mesh(obj: ObjectState) -> g.Mesh:
     return g.Mesh(g.Box([obj.size_m, obj.size_m, obj.height_m]), material)
 
 
+class _OverlayMesh(g.Mesh):
+    """A mesh drawn in the given order among the transparent objects (three.js renderOrder)."""
+
+    def __init__(self, geometry: Any, material: Any, order: int):
+        super().__init__(geometry, material)
+        self.order = order
+
+    def lower(self) -> dict:
+        data = super().lower()
+        data["object"]["renderOrder"] = self.order
+        return data
+
+
 class _RotatedMesh(g.Mesh):
     """A mesh whose geometry stands along z (three.js cylinders stand along y)."""
 
@@ -540,4 +567,4 @@ def _mesh_geometry(mesh: LinkMesh) -> Any:
     return g.DaeMeshGeometry.from_file(str(mesh.path))
 
 
-__all__ = ["ROOT", "STATE_KINDS", "Scene", "Sink", "apply_state"]
+__all__ = ["PANEL", "ROOT", "STATE_KINDS", "Scene", "Sink", "apply_state"]
