@@ -29,7 +29,9 @@ def _xy(text: str) -> tuple[float, float]:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `calibrate camera` to the command line."""
-    calibrate = subparsers.add_parser("calibrate", help="calibrate a device or the camera")
+    calibrate = subparsers.add_parser(
+        "calibrate", help="calibrate the camera against a checkerboard"
+    )
     sub = calibrate.add_subparsers(dest="target", metavar="TARGET", required=True)
     camera = sub.add_parser(
         "camera",
@@ -64,12 +66,12 @@ def run_camera(args: argparse.Namespace) -> int:
     from arborist.vision.camera_file import load_calibration, save_calibration
     from arborist.world import WORLDS_DIR, WorldError, load_world
 
+    world = None
     try:
         board = Checkerboard(
             args.board[0], args.board[1], args.square_mm / 1000.0, args.board_origin,
             math.radians(args.board_yaw_deg),
         )  # fmt: skip
-        world = None
         if args.source == "sim":
             world = load_world(args.world or WORLDS_DIR / "empty.yaml", seed=args.seed)
             world.checkerboard = board
@@ -84,7 +86,13 @@ def run_camera(args: argparse.Namespace) -> int:
         result = calibrate(frame, board, matrix=matrix, distortion=distortion)
         save_calibration(result, args.output, name=f"calibration of {args.source}")
     except (VisionError, WorldError, OSError) as error:
-        print(f"arborist calibrate camera: {error}", file=sys.stderr)
+        hint = ""
+        if world is not None and world.objects and "checkerboard" in str(error):
+            hint = (
+                f"; the world {args.world} puts {len(world.objects)} objects on the table, which "
+                "can hide the board's corners: calibrate with the empty world (leave out --world)"
+            )
+        print(f"arborist calibrate camera: {error}{hint}", file=sys.stderr)
         return 1
     cam_pos = result.camera.position_m if result.camera is not None else None
     print(f"board {board.columns}x{board.rows} found; intrinsics "

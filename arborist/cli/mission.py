@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -89,6 +90,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_false",
         help=f"no live meshcat view (also when {NO_VIEW_ENV} is set to anything but 0)",
     )
+    hold = run.add_mutually_exclusive_group()
+    hold.add_argument(
+        "--hold",
+        metavar="SECONDS",
+        nargs="?",
+        type=_seconds,
+        const=math.inf,
+        default=None,
+        help="keep the live view up after the run ends, for SECONDS or (no value) until Ctrl-C "
+        "(default: until Ctrl-C when stdin is a terminal; not at all when it is not, e.g. in "
+        "scripts and CI)",
+    )
+    hold.add_argument(
+        "--no-hold",
+        dest="hold",
+        action="store_const",
+        const=0.0,
+        help="end as soon as the run ends (the live view closes with it)",
+    )
     run.add_argument(
         "--view-host",
         metavar="HOST",
@@ -128,7 +148,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tree.add_argument("mission", type=Path, help="mission file (YAML)")
     _add_trust_options(tree)
     tree.add_argument("--format", choices=("text", "dot", "png"), default="text")
-    tree.add_argument("--output", type=Path, help="file for dot/png (png default: <mission>.png)")
+    tree.add_argument(
+        "--output",
+        type=Path,
+        help="file for dot/png (png default: <mission>.png beside the mission file)",
+    )
     tree.set_defaults(handler=_tree)
 
     plugins = subparsers.add_parser("plugins", help="list node types with parameters and ports")
@@ -140,6 +164,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     schema.add_argument("--mission", type=Path, help="also load this mission's plugin folders")
     _add_trust_options(schema)
     schema.set_defaults(handler=_schema)
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 s, got {text}")
+    return value
+
+
+def hold_seconds(hold: float | None, interactive: bool) -> float:
+    """How long `arborist run` keeps its live view up after the run (s; inf: until Ctrl-C):
+    --hold/--no-hold if given, else until Ctrl-C on a terminal and not at all otherwise."""
+    if hold is not None:
+        return hold
+    return math.inf if interactive else 0.0
 
 
 def _port(text: str) -> int:
@@ -190,15 +232,22 @@ def _validate(args: argparse.Namespace) -> int:
     if issues:
         _print_issues(issues)
         return EXIT_INVALID
-    count = sum(1 for _ in mission.tree.walk()) if mission.tree else 0
+    count = sum(1 for _ in _built(mission).iterate())
     print(f"{args.mission}: valid ({count} nodes, {len(mission.subtrees)} subtrees)")
     return 0
 
 
+def _built(mission):
+    """The mission's py_trees root as a run builds it (subtrees expanded): what `tree` shows and
+    what a run's report counts, node by node."""
+    from arborist.mission import Context, RunReport, build_tree
+
+    context = Context(mission, mission.robot, RunReport(mission.name, mission.device, 0, float))
+    return build_tree(mission, context)
+
+
 def _run(args: argparse.Namespace) -> int:
-    from arborist.mission import default_registry, run_mission
-    from arborist.mission.terminal import TerminalView
-    from arborist.view import run_files
+    from arborist.mission import default_registry
 
     registry = default_registry()
     _warn_problems(registry)
@@ -212,12 +261,26 @@ def _run(args: argparse.Namespace) -> int:
                 "reach that address can watch the cell",
                 file=sys.stderr,
             )
+    from arborist.view.session import ViewHold
+
+    with ViewHold() as hold:
+        result = _run_held(args, registry)
+    if result is None:
+        return EXIT_INVALID
+    code = _report_run(result)
+    hold.wait(hold_seconds(args.hold, sys.stdin.isatty()))
+    return code
+
+
+def _run_held(args: argparse.Namespace, registry):
+    """The run itself (a campaign case with --faults/--set); None if the case is invalid."""
+    from arborist.mission import run_mission
+    from arborist.mission.terminal import TerminalView
+
     terminal = TerminalView()
     plots = _live_plots(args.foxglove_port) if args.foxglove else []
     if args.faults or args.set:
         result = _run_case(args, terminal)
-        if result is None:
-            return EXIT_INVALID
     else:
         result = run_mission(
             args.mission,
@@ -232,6 +295,13 @@ def _run(args: argparse.Namespace) -> int:
             registry=registry,
             trust=_trust(args),
         )
+    return result
+
+
+def _report_run(result) -> int:
+    """Print a run's summary, report path and replay command; its exit status."""
+    from arborist.view import run_files
+
     if result.report_path is None:  # refused before anything ran (the path is held)
         print(f"arborist: {result.write_error or result.reason}", file=sys.stderr)
         return result.exit_code
@@ -281,25 +351,22 @@ def _run_case(args: argparse.Namespace, terminal):
 def _tree(args: argparse.Namespace) -> int:
     import py_trees
 
-    from arborist.mission import Context, RunReport, build_tree
-
     mission, issues = _load_valid(args)
     if issues:
         _print_issues(issues)
         return EXIT_INVALID
-    context = Context(mission, mission.robot, RunReport(mission.name, mission.device, 0, float))
-    root = build_tree(mission, context)
+    root = _built(mission)
     if args.format == "text":
         print(py_trees.display.unicode_tree(root), end="")
         return 0
-    graph = py_trees.display.dot_tree(root)
+    graph = _plain_dot(py_trees.display.dot_tree(root), mission.name)
     if args.format == "dot":
         if args.output:
             args.output.write_text(graph.to_string(), encoding="utf-8")
         else:
             print(graph.to_string())
         return 0
-    output = args.output or Path(args.mission.with_suffix(".png").name)
+    output = args.output or args.mission.with_suffix(".png")  # beside the mission
     try:
         graph.write_png(str(output))
     except (OSError, FileNotFoundError, AssertionError) as error:
@@ -310,6 +377,22 @@ def _tree(args: argparse.Namespace) -> int:
         return EXIT_ERROR
     print(f"wrote {output}")
     return 0
+
+
+def _plain_dot(graph, name: str):
+    """py_trees' dot graph, named after the mission, with labels any font draws: no memory
+    glyph (U+24C2) before composites and no '*' py_trees appends to make repeated names unique
+    (the node names stay unique; only the labels change)."""
+    import re
+
+    graph.set_name(re.sub(r"\W", "_", name) or "mission")
+    for node in graph.get_nodes():
+        label = node.get_label()
+        if label is None:
+            continue
+        text = label.strip('"').replace("\u24c2", "").strip().rstrip("*")
+        node.set_label(f'"{text}"')
+    return graph
 
 
 def _registry_for(args: argparse.Namespace):

@@ -136,6 +136,7 @@ class LiveView:
         self._observed_at = -math.inf
         self._world: Any = None
         self._deferred: Any = None
+        self._holder: Any = None
         self.url: str | None = None
 
     # ---- lifecycle ---------------------------------------------------------------------
@@ -164,11 +165,26 @@ class LiveView:
             self._put(kind, value)
         return self.url or ""
 
+    def hold_by(self, holder: Any) -> None:
+        """Let `holder` (an arborist.view.session.ViewHold) keep this view open after close():
+        close() then draws what is pending and hands the view to holder.keep(); release()
+        closes it."""
+        self._holder = holder
+
+    def release(self, timeout_s: float = 2.0) -> None:
+        """Close the view even if a holder keeps it."""
+        self._holder = None
+        self.close(timeout_s)
+
     def close(self, timeout_s: float = 2.0) -> None:
-        """Draw what is pending, then stop the thread or the feeder and the meshcat server."""
+        """Draw what is pending, then stop the thread or the feeder and the meshcat server
+        (unless a holder keeps the view open: see hold_by)."""
         if self._sink is None:
             return
         self.flush(timeout_s)
+        if self._holder is not None:
+            self._holder.keep(self)
+            return
         if self._thread is not None:
             with self._lock:
                 self._stop = True
