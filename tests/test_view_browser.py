@@ -15,6 +15,7 @@ import math
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 import urllib.request
@@ -52,7 +53,7 @@ pytestmark = pytest.mark.skipif(
 class Chromium:
     """Headless chromium on one page, screenshots through the DevTools protocol."""
 
-    def __init__(self, url: str):
+    def __init__(self, url: str, size: tuple[int, int] = SIZE):
         assert CHROMIUM, "chromium is missing: scripts/test-all installs Debian's chromium"
         self.profile = tempfile.mkdtemp(prefix="arborist-chromium-")
         self.proc = subprocess.Popen(
@@ -71,7 +72,7 @@ class Chromium:
                 "--disable-dev-shm-usage",
                 "--remote-debugging-port=0",
                 f"--user-data-dir={self.profile}",
-                f"--window-size={SIZE[0]},{SIZE[1]}",
+                f"--window-size={size[0]},{size[1]}",
                 url,
             ],
             stdout=subprocess.DEVNULL,
@@ -84,8 +85,8 @@ class Chromium:
         self.calls = 0
         self.call(
             "Emulation.setDeviceMetricsOverride",
-            width=SIZE[0],
-            height=SIZE[1],
+            width=size[0],
+            height=size[1],
             deviceScaleFactor=1,
             mobile=False,
         )
@@ -286,3 +287,144 @@ def test_arm_and_tree_panel_are_drawn_and_follow_the_state(tmp_path):
         if browser is not None:
             browser.close()
         view.close()
+
+
+# ---- whole runs, as a user meets them: `arborist run` and `arborist replay` ---------------------
+
+ROOT_DIR = Path(__file__).resolve().parents[1]
+SORT = ROOT_DIR / "missions/sort.yaml"
+
+
+def _arborist(*args: str, cwd: Path) -> subprocess.Popen:
+    env = {k: v for k, v in os.environ.items() if k != "ARBORIST_NO_VIEW"}
+    return subprocess.Popen(
+        [sys.executable, "-m", "arborist", *args],
+        cwd=cwd,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _view_url(proc: subprocess.Popen, timeout_s: float = 60.0) -> str:
+    """The URL a command prints as 'live view: URL' (its other lines are skipped)."""
+    import select
+
+    deadline = time.monotonic() + timeout_s
+    assert proc.stdout is not None
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], 1.0)
+        if ready:
+            line = proc.stdout.readline()
+            if line.startswith("live view: "):
+                return line.split()[-1]
+            if not line and proc.poll() is not None:
+                break
+    proc.kill()
+    raise AssertionError(f"no live view URL: {proc.communicate()[1]}")
+
+
+def _end(proc: subprocess.Popen) -> tuple[int, str, str]:
+    """SIGINT (what Ctrl-C sends) ends a hold; the exit status and the output."""
+    import signal
+
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    return proc.returncode, out, err
+
+
+def saturated_colours(image: np.ndarray) -> np.ndarray:
+    """The arm's orange and the bins' and objects' yellow, green (not the sky's blue)."""
+    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+    hue, sat, val = (hsv[..., i].astype(int) for i in range(3))
+    return (sat > 110) & (val > 80) & (hue < 80)
+
+
+def label_text(image: np.ndarray) -> np.ndarray:
+    """The labels' black text."""
+    return image.max(axis=-1) < 70
+
+
+def test_a_live_run_frames_the_cell_and_shows_every_tree_row(tmp_path):
+    proc = _arborist("run", str(SORT), "--report", str(tmp_path / "sort.json"), "--hold", "120",
+                     cwd=tmp_path)  # fmt: skip
+    browser = None
+    try:
+        url = _view_url(proc)
+        browser = Chromium(url, (1280, 800))
+        w, h = 1280, 800
+        n_rows = 15
+        pitch = row_pitch(n_rows)
+        rows = [box(panel_px((k + 2) * pitch, (k + 3) * pitch, w, h), -3, (h, w))
+                for k in range(n_rows)]  # fmt: skip
+        legend = box(panel_px(pitch, 2 * pitch, w, h), -3, (h, w))
+
+        def drawn(image):
+            return all(label_text(image[r]).sum() > 40 for r in rows) and (
+                status_mask(image[legend], RED).sum() > 100
+            )
+
+        image = wait_for(browser, drawn, 60)
+        cv2.imwrite(str(tmp_path / "live.png"), image)
+        for k, region in enumerate(rows):  # each row: its card and its label's text
+            text = label_text(image[region]).sum()
+            assert text > 40, f"row {k} has no label text; see {tmp_path / 'live.png'}"
+            card = status_mask(image[region], GREEN) | status_mask(image[region], GREY)
+            assert card.sum() > 0.3 * card.size, f"row {k} has no card; see {tmp_path}/live.png"
+        panel_left = int(panel_px(0, 0, w, h)[:, 0].min())
+        cell = saturated_colours(image[:, :panel_left])
+        columns = np.flatnonzero(cell.sum(axis=0) > 3)
+        span = columns.max() - columns.min()
+        assert span >= 0.40 * w, f"the cell spans {span} px of {w}; see {tmp_path}/live.png"
+    finally:
+        if browser is not None:
+            browser.close()
+        code, out, err = _end(proc)
+    assert code == 0, err
+    assert "success" in out and "live view kept up" in out
+
+
+def test_a_replay_without_world_draws_the_objects_moving(tmp_path):
+    made = subprocess.run(
+        [sys.executable, "-m", "arborist", "run", str(SORT), "--no-view", "--report", "sort.json"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert made.returncode == 0, made.stderr
+    proc = _arborist("replay", "sort.json", "--speed", "2", "--hold", cwd=tmp_path)
+    browser = None
+    try:
+        url = _view_url(proc)
+        browser = Chromium(url, (1280, 800))
+        w, h = 1280, 800
+        corners = np.array([[x, y, 0.015] for x in (0.11, 0.27) for y in (-0.13, 0.13)])
+        quad = cv2.convexHull(project(corners, w, h).astype(np.int32))
+        table = np.zeros((h, w), np.uint8)
+        cv2.fillConvexPoly(table, quad, 1)
+
+        def on_table(image):
+            return int((saturated_colours(image) & (table > 0)).sum())
+
+        def arm(image):
+            return orange_mask(image).sum() > 500
+
+        first = wait_for(browser, lambda image: arm(image) and on_table(image) > 300, 30)
+        cv2.imwrite(str(tmp_path / "replay-start.png"), first)
+        before = on_table(first)
+        assert before > 300, f"no objects on the table; see {tmp_path}/replay-start.png"
+        deadline = time.monotonic() + 90
+        while "replayed" not in (line := proc.stdout.readline()):
+            assert line and time.monotonic() < deadline, proc.communicate()[1]
+        frames = int(line.rsplit("(", 1)[1].split()[0])
+        last = wait_for(browser, lambda image: on_table(image) < 0.3 * before, 10)
+        cv2.imwrite(str(tmp_path / "replay-end.png"), last)
+        assert frames > 100
+        assert on_table(last) < 0.3 * before, f"objects stayed; see {tmp_path}/replay-end.png"
+    finally:
+        if browser is not None:
+            browser.close()
+        code, _out, err = _end(proc)
+    assert code == 130, err  # replay --hold ends only by Ctrl-C
+    assert "live view stopped" not in err

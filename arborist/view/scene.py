@@ -42,8 +42,8 @@ CAMERA_OBJECT = "/Cameras/default/rotated/<object>"
 #: the tree panel: a screen-fixed overlay under the camera, drawn over the scene
 PANEL = f"{CAMERA_OBJECT}/arborist_tree"
 #: the orbit target: right of the cell's centre, so the cell sits left of the panel on screen
-CAMERA_TARGET_M = (0.163, 0.074, 0.08)
-CAMERA_POSITION_M = (0.513, -0.13, 0.318)
+CAMERA_TARGET_M = (0.16, 0.069, 0.08)
+CAMERA_POSITION_M = (0.474, -0.113, 0.292)
 FOV_DEG = 75.0  # meshcat's camera (vertical field of view)
 #: the panel plane's distance in front of the camera, in camera units (only its ratio to the
 #: sizes below matters: the panel is drawn over everything, at any distance)
