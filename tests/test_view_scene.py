@@ -102,7 +102,9 @@ def test_tree_rows_are_recoloured_only_when_their_status_changes(scene):
     root = _tree()
     layout = TreeLayout.from_root(root)
     scene.set_tree(layout)
-    rows = [p for p in scene.sink.objects if "/arborist_tree/row_" in p and p.endswith("/background")]
+    rows = [
+        p for p in scene.sink.objects if p.startswith(f"{PANEL}/row_") and p.endswith("/background")
+    ]
     assert len(rows) == len(layout.rows) == 5
     root.tick_once()
     statuses = {node.id: node.status for node in root.iterate()}

@@ -319,7 +319,8 @@ def _report_run(result) -> int:
     stream = sys.stdout if result.outcome == "success" else sys.stderr
     print(summary, file=stream)
     for problem in report.errors if not result.issues else []:
-        print(f"arborist: {problem}", file=sys.stderr)
+        if problem != result.reason:  # the summary says it already
+            print(f"arborist: {problem}", file=sys.stderr)
     if result.write_error:
         print(f"arborist: the report was not written: {result.write_error}", file=sys.stderr)
         return result.exit_code

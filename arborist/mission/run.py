@@ -581,6 +581,7 @@ class MissionRun:
             self.report.extra["error_type"] = type(error).__name__
             self.report.extra["device_error"] = _is_device_error(error)
             self.report.extra["traceback"] = "".join(traceback.format_exception(error))
+            self.report.errors.append(error_reason(error))
             return self.finish("error", error_reason(error))
 
     def interrupt(self, signum: int) -> RunResult:

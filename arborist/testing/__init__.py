@@ -18,7 +18,8 @@ Modules: harness (MissionHarness: build, tick, script, read), assertions (assert
 messages), recording (per-tick node visits), patterns (status patterns with `...`), faults
 (device faults on mock and sim), world_script (objects, weights, world faults), campaigns
 (`campaign(...)`: a mission over many seeds and faults, with assertions on the success rate
-and the reasons; docs/campaigns.md), pytest_plugin.
+and the reasons; docs/campaigns.md), node_context (`node_context(robot)`: a Context for testing
+one node without a mission), pytest_plugin.
 Names are imported on first use, so loading the pytest plugin costs nothing until a test
 asks for a harness.
 """
@@ -42,6 +43,7 @@ _EXPORTS = {
     "campaign": "arborist.testing.campaigns",
     "collapse": "arborist.testing.patterns",
     "matches": "arborist.testing.patterns",
+    "node_context": "arborist.testing.node_context",
 }
 
 __all__ = sorted(_EXPORTS)
