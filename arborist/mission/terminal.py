@@ -56,8 +56,9 @@ def render_tree(root: py_trees.behaviour.Behaviour, statuses: dict[Any, Status])
 class TerminalView:
     """Tick observer for the terminal. live=None picks the rich view when `stream` is a TTY.
 
-    Line mode prints one line per node that finishes (SUCCESS/FAILURE), each time it does:
-    `   1.240 s  SUCCESS  wait 'Grasp'`; it reads only the tick's changes, so its cost follows
+    Line mode prints one line per node that starts (`   1.000 s  started  wait 'Grasp'`) and
+    one each time it finishes (`   1.240 s  SUCCESS  wait 'Grasp'`; a node that starts and ends
+    in one tick gets only the latter); it reads only the tick's changes, so its cost follows
     what happened, not the tree's size.
     """
 
@@ -96,13 +97,17 @@ class TerminalView:
         else:
             nodes = [snapshot.index.nodes[number] for number, _ in changes]
         for node, (_, status) in zip(nodes, changes, strict=True):
-            if status is Status.SUCCESS or status is Status.FAILURE:
-                kind = getattr(node, "arborist_type", type(node).__name__)
-                note = f"  {node.feedback_message}" if node.feedback_message else ""
-                print(
-                    f"{snapshot.time_s:9.3f} s  {status.name:<7}  {kind} '{node.name}'{note}",
-                    file=self.stream,
-                )
+            if status is Status.INVALID:
+                continue
+            kind = getattr(node, "arborist_type", type(node).__name__)
+            if status is Status.RUNNING:  # started (one that ends in the same tick: its end only)
+                print(f"{snapshot.time_s:9.3f} s  started  {kind} '{node.name}'", file=self.stream)
+                continue
+            note = f"  {node.feedback_message}" if node.feedback_message else ""
+            print(
+                f"{snapshot.time_s:9.3f} s  {status.name:<7}  {kind} '{node.name}'{note}",
+                file=self.stream,
+            )
 
     def _diff(self, snapshot: TickSnapshot) -> list[tuple[Any, Status]]:
         changed = [(key, s) for key, s in snapshot.statuses.items() if self._last.get(key) != s]
