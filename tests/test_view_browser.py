@@ -249,7 +249,12 @@ def test_arm_and_tree_panel_are_drawn_and_follow_the_state(tmp_path):
         def arm_drawn(image):
             return orange_mask(image[arm_region]).sum() > 500
 
-        before = wait_for(browser, arm_drawn)
+        frames = []
+        before = wait_for(browser, lambda image: frames.append(image) or arm_drawn(image))
+        for k, frame in enumerate(frames):  # the scene shows only once drawn: blank before
+            blank = (frame.min(axis=-1) > 245).mean() > 0.98
+            cv2.imwrite(str(tmp_path / f"paint-{k}.png"), frame)
+            assert blank or arm_drawn(frame), f"a half-drawn first paint: {tmp_path}/paint-{k}.png"
         cv2.imwrite(str(tmp_path / "before.png"), before)
         assert before.shape[:2] == (h, w)
         arm_before = orange_mask(before[arm_region])

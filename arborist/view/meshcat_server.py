@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import socket
 import sys
+from pathlib import Path
 
 from arborist.view.lifetime import PARENT_ARG, die_with_parent
 
@@ -30,6 +31,41 @@ def shown_host(web_host: str) -> str:
     return f"[{web_host}]" if ":" in web_host else web_host
 
 
+READY_PATH = "/arborist_ready"
+"""Set last when the scene is built (arborist.view.scene): the server replays its scene tree to a
+new browser in the order paths were first made, so this comes after every other path."""
+
+#: meshcat's page, with its scene hidden until READY_PATH arrives (the whole scene drawn before):
+#: no default grid, camera or empty panel is painted first. It shows after 5 s anyway.
+_REVEAL = """
+<style>#meshcat-pane { visibility: hidden; }</style>
+<script>
+(function () {
+    var pane = document.getElementById("meshcat-pane");
+    function show() { pane.style.visibility = "visible"; }
+    var handle = viewer.handle_command.bind(viewer);
+    viewer.handle_command = function (cmd) {
+        handle(cmd);
+        if (cmd.path === "READY_PATH") { show(); }
+    };
+    setTimeout(show, 5000);
+})();
+</script>
+""".replace("READY_PATH", READY_PATH)
+
+
+def first_paint_page(index: Path) -> str:
+    """meshcat's viewer page (`index`), changed to show the scene only once it is drawn: the
+    reveal script goes between the viewer's creation and its `connect()` (another meshcat's
+    page without that shape is served as it is)."""
+    html = index.read_text(encoding="utf-8")
+    connect = html.find("viewer.connect();")
+    start = html.rfind("try {", 0, connect)
+    if connect < 0 or start < 0:
+        return html
+    return html[:start] + "</script>" + _REVEAL + "<script>\n" + html[start:]
+
+
 def serve(web_host: str) -> int:
     """Start the bridge (ZeroMQ on loopback, web on web_host), print its URLs, serve for ever."""
     import warnings
@@ -38,9 +74,19 @@ def serve(web_host: str) -> int:
         warnings.simplefilter("ignore", DeprecationWarning)  # meshcat's zmq.eventloop import
         from meshcat.servers import zmqserver
 
+    import tornado.web
+
+    page = first_paint_page(Path(zmqserver.VIEWER_ROOT) / zmqserver.VIEWER_HTML)
+
+    class Index(tornado.web.RequestHandler):
+        def get(self):
+            self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+            self.write(page)
+
     class Bridge(zmqserver.ZMQWebSocketBridge):
         def make_app(self):
             app = super().make_app()
+            app.wildcard_router.rules.insert(0, tornado.web.url(r"/static/", Index))
             listen = app.listen
 
             def listen_on_host(port, **kwargs):
@@ -50,6 +96,8 @@ def serve(web_host: str) -> int:
             return app
 
         def wait_for_websockets(self):
+            # meshcat sends on the bare socket, which can leave the next request unseen by the
+            # stream (an edge-triggered ZeroMQ event consumed): the client then times out
             if self.websocket_pool:
                 self.zmq_stream.send(b"ok")
             else:

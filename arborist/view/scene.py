@@ -25,6 +25,7 @@ from arborist.view.arm_model import (
     gripper_pieces,
     translation,
 )
+from arborist.view.meshcat_server import READY_PATH
 from arborist.view.tree_panel import TreeLayout, render_label, resolve_statuses
 from arborist.view.world_state import (
     BinState,
@@ -149,6 +150,8 @@ class Scene:
         self._opening = None
         q = self.description.home_rad if q_rad is None else q_rad
         self.update_arm(q, 1.0)
+        # the last path a new browser receives: its page shows the scene from here on
+        self._set_property(READY_PATH, "visible", False)
 
     def set_view(self, position_m: Sequence[float], target_m: Sequence[float]) -> None:
         """Point the browser's default camera from position_m at target_m (base frame, m).
