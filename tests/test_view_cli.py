@@ -88,3 +88,14 @@ def test_tree_png_is_written_beside_the_mission(tmp_path, monkeypatch, capsys):
     assert main(["tree", str(mission), "--format", "png"]) == 0
     assert (tmp_path / "m.png").stat().st_size > 0
     assert f"wrote {tmp_path / 'm.png'}" in capsys.readouterr().out
+
+
+def test_help_shows_defaults_once_and_calibrate_says_what_it_calibrates(capsys):
+    assert main(["calibrate", "camera", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: calibration.yaml)" in text and "render seed (default: 0)" in text
+    assert "(default 9x6)" in text and "(default 9x6) (default" not in text
+    assert main(["--help"]) == 0
+    assert "calibrate the camera against a checkerboard" in " ".join(
+        capsys.readouterr().out.split()
+    )

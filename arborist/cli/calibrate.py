@@ -43,16 +43,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--source", default="sim", help="sim | camera INDEX | device/video/image-folder PATH"
     )
     camera.add_argument(
-        "--board", type=_pattern, default=(9, 6), help="inner corners COLSxROWS (9x6)"
+        "--board", type=_pattern, default=(9, 6), help="inner corners COLSxROWS (default 9x6)"
     )
-    camera.add_argument("--square-mm", type=float, default=20.0, help="square size, mm (20)")
-    camera.add_argument("--board-origin", type=_xy, default=(0.24, -0.08),
-                        help="first inner corner X,Y on the table, m (0.24,-0.08)")  # fmt: skip
-    camera.add_argument("--board-yaw-deg", type=float, default=90.0,
-                        help="board x axis angle from the robot x axis, deg (90)")  # fmt: skip
+    camera.add_argument(
+        "--square-mm", type=float, default=20.0, help="square size, mm (default 20)"
+    )
+    camera.add_argument(
+        "--board-origin",
+        type=_xy,
+        default=(0.24, -0.08),
+        help="first inner corner X,Y on the table, m (default 0.24,-0.08)",
+    )
+    camera.add_argument(
+        "--board-yaw-deg",
+        type=float,
+        default=90.0,
+        help="board x axis angle from the robot x axis, deg (default 90)",
+    )
     camera.add_argument("--intrinsics", help="camera YAML with known intrinsics (else estimated)")
     camera.add_argument(
-        "--camera", help="sim only: the simulated camera file (missions/cameras/sim.yaml)"
+        "--camera", help="sim only: the simulated camera file (default: missions/cameras/sim.yaml)"
     )
     camera.add_argument("--world", help="sim only: world to show with the board (default: empty)")
     camera.add_argument("--seed", type=int, default=0, help="sim only: render seed")
