@@ -90,7 +90,9 @@ def _register_load_cells(sub: argparse._SubParsersAction) -> None:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `calibrate arm`, `calibrate load-cells` and `calibrate camera` to the command line."""
-    calibrate = subparsers.add_parser("calibrate", help="calibrate the arm, load cells or camera")
+    calibrate = subparsers.add_parser(
+        "calibrate", help="calibrate the arm's encoders, its load cells or the camera"
+    )
     sub = calibrate.add_subparsers(dest="target", metavar="TARGET", required=True)
     _register_arm(sub)
     _register_load_cells(sub)
@@ -104,16 +106,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--source", default="sim", help="sim | camera INDEX | device/video/image-folder PATH"
     )
     camera.add_argument(
-        "--board", type=_pattern, default=(9, 6), help="inner corners COLSxROWS (9x6)"
+        "--board", type=_pattern, default=(9, 6), help="inner corners COLSxROWS (default 9x6)"
     )
-    camera.add_argument("--square-mm", type=float, default=20.0, help="square size, mm (20)")
-    camera.add_argument("--board-origin", type=_xy, default=(0.24, -0.08),
-                        help="first inner corner X,Y on the table, m (0.24,-0.08)")  # fmt: skip
-    camera.add_argument("--board-yaw-deg", type=float, default=90.0,
-                        help="board x axis angle from the robot x axis, deg (90)")  # fmt: skip
+    camera.add_argument(
+        "--square-mm", type=float, default=20.0, help="square size, mm (default 20)"
+    )
+    camera.add_argument(
+        "--board-origin",
+        type=_xy,
+        default=(0.24, -0.08),
+        help="first inner corner X,Y on the table, m (default 0.24,-0.08)",
+    )
+    camera.add_argument(
+        "--board-yaw-deg",
+        type=float,
+        default=90.0,
+        help="board x axis angle from the robot x axis, deg (default 90)",
+    )
     camera.add_argument("--intrinsics", help="camera YAML with known intrinsics (else estimated)")
     camera.add_argument(
-        "--camera", help="sim only: the simulated camera file (missions/cameras/sim.yaml)"
+        "--camera", help="sim only: the simulated camera file (default: missions/cameras/sim.yaml)"
     )
     camera.add_argument("--world", help="sim only: world to show with the board (default: empty)")
     camera.add_argument("--seed", type=int, default=0, help="sim only: render seed")
@@ -127,12 +139,12 @@ def run_camera(args: argparse.Namespace) -> int:
     from arborist.vision.camera_file import load_calibration, save_calibration
     from arborist.world import WORLDS_DIR, WorldError, load_world
 
+    world = None
     try:
         board = Checkerboard(
             args.board[0], args.board[1], args.square_mm / 1000.0, args.board_origin,
             math.radians(args.board_yaw_deg),
         )  # fmt: skip
-        world = None
         if args.source == "sim":
             world = load_world(args.world or WORLDS_DIR / "empty.yaml", seed=args.seed)
             world.checkerboard = board
@@ -147,7 +159,13 @@ def run_camera(args: argparse.Namespace) -> int:
         result = calibrate(frame, board, matrix=matrix, distortion=distortion)
         save_calibration(result, args.output, name=f"calibration of {args.source}")
     except (VisionError, WorldError, OSError) as error:
-        print(f"arborist calibrate camera: {error}", file=sys.stderr)
+        hint = ""
+        if world is not None and world.objects and "checkerboard" in str(error):
+            hint = (
+                f"; the world {args.world} puts {len(world.objects)} objects on the table, which "
+                "can hide the board's corners: calibrate with the empty world (leave out --world)"
+            )
+        print(f"arborist calibrate camera: {error}{hint}", file=sys.stderr)
         return 1
     cam_pos = result.camera.position_m if result.camera is not None else None
     print(f"board {board.columns}x{board.rows} found; intrinsics "
