@@ -80,6 +80,17 @@ def _mark(file: str, node: yaml.Node) -> Mark:
     return Mark(file, node.start_mark.line + 1, node.start_mark.column + 1)
 
 
+def _construct(loader: Any, node: yaml.Node, file: str) -> Any:
+    """A scalar's value; a value YAML's resolver claims but cannot build (a date like
+    2001-13-45) is a YamlSyntaxError at the scalar, not a bare ValueError."""
+    try:
+        return loader.construct_object(node, deep=True)
+    except (ValueError, OverflowError) as error:
+        text = str(node.value)
+        shown = text if len(text) <= 40 else text[:37] + "..."
+        raise YamlSyntaxError(_mark(file, node), f"cannot read {shown!r}: {error}") from None
+
+
 _MAP_TAG = "tag:yaml.org,2002:map"
 _SEQ_TAG = "tag:yaml.org,2002:seq"
 
@@ -104,7 +115,7 @@ def _build(
     if isinstance(node, yaml.MappingNode):
         result: dict[Any, Any] = {}
         for key_node, value_node in node.value:
-            key = loader.construct_object(key_node, deep=True)
+            key = _construct(loader, key_node, locations.file)
             if not isinstance(key, str | int | float | bool) or key is None:
                 raise YamlSyntaxError(_mark(locations.file, key_node), "mapping keys must be text")
             key = str(key)
@@ -120,7 +131,7 @@ def _build(
             _build(item, (*path, index), locations, loader, open_nodes)
             for index, item in enumerate(node.value)
         ]
-    return loader.construct_object(node, deep=True)
+    return _construct(loader, node, locations.file)
 
 
 class _PurePythonNeeded(yaml.YAMLError):
@@ -192,9 +203,16 @@ def _compose(text: str) -> tuple[Any, Any]:
     if FAST_LOADER is not None and "\t" not in text:
         try:
             return _single_node(FAST_LOADER(text))
-        except (yaml.YAMLError, UnicodeError):
+        except (yaml.YAMLError, UnicodeError, ValueError, OverflowError):
             pass
-    return _single_node(yaml.SafeLoader(text))
+    loader = yaml.SafeLoader(text)
+    try:
+        return _single_node(loader)
+    except (ValueError, OverflowError) as error:  # e.g. "\U00110000": the scanner's chr() fails
+        if isinstance(error, YamlSyntaxError):
+            raise
+        mark = loader.get_mark()
+        raise yaml.MarkedYAMLError(problem=str(error), problem_mark=mark) from None
 
 
 def parse_yaml(text: str, file: str = "<string>") -> tuple[Any, Locations]:

@@ -225,7 +225,7 @@ class Node(_Declared, py_trees.behaviour.Behaviour):
         """py_trees' tick, with the node's resources claimed when it starts."""
         if self.status != Status.RUNNING:
             self.failure_code, self.failure_stamp = None, 0
-            problem = self._claim()
+            problem = self._claim_resources()
             if problem is not None:
                 self.fail(problem, code=BUSY)
                 self.stop(Status.FAILURE)
@@ -242,7 +242,7 @@ class Node(_Declared, py_trees.behaviour.Behaviour):
                 self.record_failure(GENERIC)
             super().stop(new_status)
         finally:
-            self._release()
+            self._release_resources()
 
     def halt(self) -> None:
         """Stop what this node started; runs when it is halted, before terminate().
@@ -260,7 +260,7 @@ class Node(_Declared, py_trees.behaviour.Behaviour):
         if GRIPPER in self.resources:
             self._restore_gripper(robot)
 
-    def _claim(self) -> str | None:
+    def _claim_resources(self) -> str | None:
         owners = getattr(self._context, "owners", None)
         if owners is None or not self.resources:
             return None
@@ -269,7 +269,7 @@ class Node(_Declared, py_trees.behaviour.Behaviour):
             self._gripper_safe = _last_gripper_command(self._context.robot)
         return problem
 
-    def _release(self) -> None:
+    def _release_resources(self) -> None:
         owners = getattr(self._context, "owners", None)
         if owners is not None:
             owners.release(self)

@@ -71,6 +71,9 @@ class Track(MotionSkill):
             return None
         self.last_frame, self.frame_s = frame.number, frame.time_s
         tracks = self.tracker.update(self.detector.detect(frame.image), frame.time_s)
+        publish = getattr(self.view, "publish_tracks", None)  # the run's recording, if any
+        if publish is not None:
+            publish(tracks, frame.time_s)
         if self.track_id is None and tracks:
             nearest = min(
                 tracks, key=lambda t: float(np.hypot(*(t.position_m - self.start_xyz[:2])))

@@ -24,6 +24,9 @@ from arborist.recording.reader import RecordingError, load_run
 
 ROOT = Path(__file__).resolve().parents[1]
 SORT = ROOT / "missions" / "sort.yaml"
+TRACK = ROOT / "missions" / "track.yaml"
+SORT_CHANNELS = {spec.topic for spec in ch.CHANNELS} - {ch.TRACKS.topic}
+"""What the sort mission records: every channel but the tracks (it has no `track` node)."""
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +56,7 @@ def test_every_channel_has_its_schema_and_matches_the_run(sort_run):
     files = run_files(sort_run.report_path)
     by_topic = _messages(files.recording)
     report = json.loads(files.report.read_text())
-    assert set(by_topic) == {spec.topic for spec in ch.CHANNELS}
+    assert set(by_topic) == SORT_CHANNELS
     for topic, items in by_topic.items():
         spec = ch.BY_TOPIC[topic]
         schema, channel, _ = items[0]
@@ -87,6 +90,27 @@ def test_every_channel_has_its_schema_and_matches_the_run(sort_run):
     moved = [json.loads(m.data) for _, _, m in by_topic["/world/objects"]]
     held = [o for m in moved for o in m["objects"] if o["held"]]
     assert len(moved) > 10 and held  # objects ride in the gripper, then rest in their bins
+
+
+def test_the_track_skill_records_its_tracks_at_each_frame(tmp_path):
+    import jsonschema
+
+    result = run_mission(TRACK, device="sim", seed=0, report_path=tmp_path / "t.json", record=True)
+    assert result.outcome == "success", result.reason
+    log = load_run(result.report_path)
+    tracks = log.tracks
+    assert len(tracks) >= 10 * 10  # ten seconds of 20 Hz frames, less the catch-up
+    times = [t for t, _ in tracks]
+    assert times == sorted(times) and times[-1] <= result.report.duration_s
+    validator = jsonschema.Draft202012Validator(ch.TRACKS.schema())
+    for t, items in tracks[::25]:
+        validator.validate({"t_s": t, "tracks": items})
+    # The yellow object keeps one id while it slides, and its track moves.
+    yellow = [next(k for k in items if k["colour"] == "yellow") for _, items in tracks if items]
+    assert len({k["id"] for k in yellow}) == 1
+    path = np.asarray([k["position_m"] for k in yellow])
+    assert float(np.ptp(path, axis=0).max()) > 0.02  # m: the tray carries it
+    assert any(np.hypot(*k["velocity_m_s"]) > 0.005 for k in yellow)
 
 
 def test_tree_status_carries_only_changes_and_ends_with_the_root(sort_run):

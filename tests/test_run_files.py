@@ -80,6 +80,46 @@ def test_a_full_disk_is_exit_4_and_the_run_still_ends_safely(tmp_path, monkeypat
     assert not list(tmp_path.glob(".r.json.*"))  # the temporary file is gone too
 
 
+class _FillingDisk:
+    """Stands in for an MCAP channel whose writes fail (a full disk) after `room` messages."""
+
+    def __init__(self, channel, room: list[int]):
+        self.channel, self.room = channel, room
+
+    def log(self, data, stamp):
+        if self.room[0] <= 0:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        self.room[0] -= 1
+        self.channel.log(data, stamp)
+
+
+def test_a_recording_cut_short_keeps_the_outcome_the_report_and_says_what_was_lost(
+    tmp_path, monkeypatch, capsys
+):
+    from arborist.recording import writer
+    from arborist.recording.reader import load_run
+
+    made = writer.McapLog.__init__
+    room = [300]  # messages: the disk fills in the middle of the sort
+
+    def filling(self, *args, **kwargs):
+        made(self, *args, **kwargs)
+        self._channels = {t: _FillingDisk(c, room) for t, c in self._channels.items()}
+
+    monkeypatch.setattr(writer.McapLog, "__init__", filling)
+    report = tmp_path / "r.json"
+    code = main(["run", str(ROOT / "missions/sort.yaml"), "--no-view", "--report", str(report)])
+    err = capsys.readouterr().err
+    assert code == EXIT_WRITE_ERROR and "Traceback" not in err
+    document = json.loads(report.read_text())
+    assert document["outcome"] == "success" and len(document["objects"]) == 6
+    lost = [e for e in document["errors"] if "the recording was cut short" in e]
+    assert len(lost) == 1 and "No space left on device" in lost[0] and "not recorded" in lost[0]
+    assert "the recording was cut short" in err and "s of robot time" in err
+    log = load_run(report)  # what came before the failure reads back
+    assert len(log.telemetry) > 0 and log.end_s < document["duration_s"]
+
+
 def _mount_tiny_tmpfs(folder: Path) -> bool:
     folder.mkdir()
     if os.geteuid() != 0:

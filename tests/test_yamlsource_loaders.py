@@ -49,7 +49,7 @@ BAD_MISSIONS = {
         "    - hoem\n"
         "    - wait: {duration_s: -1}\n",
         [
-            "2:10: rate_hz: expected a number, got 'fast'",
+            "2:10: rate_hz: expected a finite number, got 'fast'",
             "5:41: home: parameter 'pose_deg': item [1]: expected a number, got str 'twenty'",
             "6:7: unknown node type 'hoem' (did you mean 'home'?)",
             "7:7: wait: missing parameter 'seconds'",
@@ -118,12 +118,12 @@ def test_without_libyaml_the_pure_python_loader_does_everything(monkeypatch):
 
 def test_deep_nesting_is_an_error_not_a_crash(loader):
     # yaml.CSafeLoader's C composer overflows the C stack at this depth and kills the process
-    with pytest.raises(YamlSyntaxError, match="nests too deeply"):
+    with pytest.raises(YamlSyntaxError, match="nests more than 64 levels deep"):
         parse_yaml("[" * 200_000 + "]" * 200_000, "deep.yaml")
 
 
-def test_text_the_c_parser_cannot_encode_gets_the_pure_python_error(loader):
-    with pytest.raises(YamlSyntaxError, match=r"^s\.yaml:1:1: unacceptable character"):
+def test_text_the_c_parser_cannot_encode_is_an_error_at_the_character(loader):
+    with pytest.raises(YamlSyntaxError, match=r"^s\.yaml:1:4: character #xd800 is not allowed"):
         parse_yaml("a: \ud800\n", "s.yaml")
 
 
@@ -182,3 +182,17 @@ def test_both_loaders_agree_on_any_text_the_pure_python_loader_accepts(text):
     fast = outcome(text, fast_loader_class())
     if pure[0] == "ok" or fast[0] != "ok":
         assert fast == pure
+
+
+@pytest.mark.parametrize(
+    ("text", "where", "says"),
+    [
+        ('name: "\\U00110000"\n', "doc.yaml:1:", "chr()"),  # an escape past the last code point
+        ("name: x\nwhen: 2001-13-45\n", "doc.yaml:2:7", "2001-13-45"),  # a date YAML cannot build
+        ("x:\n  - {2001-02-30: 1}\n", "doc.yaml:2:6", "2001-02-30"),  # ... as a mapping key
+    ],
+)
+def test_values_yaml_cannot_build_are_errors_at_their_place(loader, text, where, says):
+    with pytest.raises(YamlSyntaxError) as raised:
+        parse_yaml(text, "doc.yaml")
+    assert str(raised.value).startswith(where) and says in str(raised.value)

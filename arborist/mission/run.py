@@ -163,10 +163,12 @@ class RunResult:
     """Why the report could not be written ('' when it was)."""
     signum: int | None = None
     """The signal that interrupted the run, if one did."""
+    recording_error: str = ""
+    """Why the recording stopped early ('' when it is whole): the outcome stands, exit 4."""
 
     @property
     def exit_code(self) -> int:
-        if self.write_error:
+        if self.write_error or self.recording_error:
             return EXIT_WRITE_ERROR
         if self.outcome == "interrupted" and self.signum is not None:
             return signals.exit_code(self.signum)
@@ -628,6 +630,7 @@ class MissionRun:
 
     _signum: int | None = None
     _write_error: str = ""
+    _recording_error: str = ""
 
     def finish(self, outcome: str, reason: str) -> RunResult:
         """End the run: stop running nodes, hold the arm (unless it succeeded), close the
@@ -674,6 +677,7 @@ class MissionRun:
             self.mission,
             write_error=self._write_error,
             signum=self._signum,
+            recording_error=self._recording_error,
         )
 
     def close(self) -> None:
@@ -730,6 +734,11 @@ class MissionRun:
                     close()
                 except Exception as error:
                     problems.append(f"closing observer {observer!r}: {error_reason(error)}")
+        recorder = self._recorder()
+        failure = getattr(getattr(recorder, "log", None), "failure", "")
+        if failure:
+            self._recording_error = f"the recording was cut short: {failure}"
+            problems.append(self._recording_error)
         if robot is not None:
             if close_robot and not self._closed:
                 self._closed = True

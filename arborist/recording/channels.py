@@ -128,6 +128,31 @@ DETECTIONS = ChannelSpec(
     },
     ("t_s", "detections"),
 )
+TRACKS = ChannelSpec(
+    "/vision/tracks",
+    "arborist.Tracks",
+    "The tracker's tracks after a camera frame (t_s: that frame's capture time, robot time): "
+    "persistent id, colour, filtered position in the table plane (m, base frame) and velocity "
+    "(m/s), frames since last seen.",
+    {
+        "t_s": {"type": "number"},
+        "tracks": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "properties": {
+                    "id": {"type": "integer"},
+                    "colour": {"type": "string"},
+                    "position_m": {"type": "array", "items": {"type": "number"}},
+                    "velocity_m_s": {"type": "array", "items": {"type": "number"}},
+                    "lost_frames": {"type": "integer"},
+                },
+                "required": ["id", "colour", "position_m", "velocity_m_s", "lost_frames"],
+            },
+        },
+    },
+    ("t_s", "tracks"),
+)
 PATH = ChannelSpec(
     "/motion/planned_path",
     "arborist.PlannedPath",
@@ -230,6 +255,7 @@ CHANNELS: tuple[ChannelSpec, ...] = (
     TREE_STATUS,
     TREE_OBJECT,
     DETECTIONS,
+    TRACKS,
     CAMERA,
     PATH,
     OBJECT_EVENT,

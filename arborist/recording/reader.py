@@ -54,6 +54,7 @@ class RunLog:
     tree_events: list[TreeEvent] = field(default_factory=list)
     current_object: list[tuple[float, str | None]] = field(default_factory=list)
     detections: list[tuple[float, list[dict[str, Any]]]] = field(default_factory=list)
+    tracks: list[tuple[float, list[dict[str, Any]]]] = field(default_factory=list)
     paths: list[tuple[float, np.ndarray]] = field(default_factory=list)
     object_events: list[dict[str, Any]] = field(default_factory=list)
     camera: dict[str, Any] | None = None
@@ -221,6 +222,7 @@ def _fill(log: RunLog, by_topic: dict[str, list[bytes]]) -> None:
     log.detections = [
         (_number(m["t_s"], path.name), m["detections"]) for m in messages(ch.DETECTIONS)
     ]
+    log.tracks = [(_number(m["t_s"], path.name), m["tracks"]) for m in messages(ch.TRACKS)]
     log.paths = [
         (_number(m["t_s"], path.name), np.asarray(m["points_m"], dtype=float).reshape(-1, 3))
         for m in messages(ch.PATH)

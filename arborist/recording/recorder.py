@@ -304,6 +304,21 @@ class RunRecorder:
         t = self._now()
         self.log.add(ch.DETECTIONS, time_ns(t), _dumps({"t_s": t, "detections": items}))
 
+    def publish_tracks(self, tracks: Iterable[Any], time_s: float) -> None:
+        """The tracker's tracks (arborist.vision.Track) after the frame captured at time_s."""
+        items = [
+            {
+                "id": int(track.id),
+                "colour": str(track.colour),
+                "position_m": [float(v) for v in track.position_m],
+                "velocity_m_s": [float(v) for v in track.velocity_m_s],
+                "lost_frames": int(track.lost_frames),
+            }
+            for track in tracks
+        ]
+        t = float(time_s)
+        self.log.add(ch.TRACKS, time_ns(t), _dumps({"t_s": t, "tracks": items}))
+
     def publish_trajectory(self, points_m: Any) -> None:
         """A planned tool path (N, 3) m."""
         t = self._now()
@@ -381,6 +396,10 @@ class ViewFanout:
         self.recorder.publish_detections(detections)
         if self.live is not None:
             self.live.publish_detections(detections)
+
+    def publish_tracks(self, tracks: Iterable[Any], time_s: float) -> None:
+        """Recorded only: the live view shows the arm following, not the filter's state."""
+        self.recorder.publish_tracks(tracks, time_s)
 
     def publish_trajectory(self, points_m: Any) -> None:
         self.recorder.publish_trajectory(points_m)

@@ -71,12 +71,18 @@ class McapLog:
         self._lock = threading.Lock()
         self.counts: dict[str, int] = dict.fromkeys(self._channels, 0)
         self.closed = False
+        self.failure = ""
+        """Why writing stopped early ('' while it works): the file holds what came before."""
 
     def add(self, spec: ChannelSpec, time_ns: int, data: bytes) -> None:
         """Log one encoded message on a channel at a log time (ns)."""
         if self.closed:
             return
-        self._channels[spec.topic].log(data, time_ns)
+        try:
+            self._channels[spec.topic].log(data, time_ns)
+        except Exception as error:  # a full disk, a lost file system: stop, never raise
+            self._fail(error, time_ns)
+            return
         self.counts[spec.topic] += 1
 
     def add_many(self, spec: ChannelSpec, messages: list[tuple[int, bytes]]) -> None:
@@ -84,9 +90,25 @@ class McapLog:
         if self.closed:
             return
         log = self._channels[spec.topic].log
-        for stamp, data in messages:
-            log(data, stamp)
+        for done, (stamp, data) in enumerate(messages):
+            try:
+                log(data, stamp)
+            except Exception as error:
+                self.counts[spec.topic] += done
+                self._fail(error, stamp)
+                return
         self.counts[spec.topic] += len(messages)
+
+    def _fail(self, error: Exception, time_ns: int) -> None:
+        """Stop writing after a failed write; the failure says when and why."""
+        self.failure = (
+            f"writing {self.path} failed at {time_ns / NS_PER_S:.3f} s of robot time "
+            f"({type(error).__name__}: {error}); what came after is not recorded"
+        )
+        try:
+            self.close()
+        except Exception:  # the same disk: the file ends at its last whole chunk
+            pass
 
     def close(self) -> None:
         """Write the last chunk, the indexes and the summary; close the file (idempotent)."""
@@ -96,6 +118,12 @@ class McapLog:
             self.closed = True
         try:
             self._writer.close()
+        except Exception as error:
+            if not self.failure:
+                self.failure = (
+                    f"finishing {self.path} failed ({type(error).__name__}: {error}); it "
+                    "reads up to its last whole chunk"
+                )
         finally:
             for channel in self._registered:
                 channel.close()
