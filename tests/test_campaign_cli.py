@@ -71,11 +71,11 @@ def test_the_testing_kit_campaign_asserts_rates_and_reasons(tmp_path) -> None:
     assert len(result.cases) == 3 and (tmp_path / "faults.yaml").is_file()
     assert any("slip" in c["fault_kinds"] for c in result.cases)
     result.assert_success_rate(at_least=1.0)  # slips are picked again
-    result.assert_reasons(only={"weigh_failed", "grasp_failed", "place_failed"})
+    result.assert_reasons(only={"dropped", "grasp_missed", "misplaced"})
     with pytest.raises(AssertionError, match=r"95 % interval's low end >= 90\.0%, got 100\.0%"):
         result.assert_success_rate(at_least=0.9, lower_bound=True)  # 3 cases prove little
-    with pytest.raises(AssertionError, match="reasons that must not occur: weigh_failed x") as e:
-        result.assert_reasons(absent={"weigh_failed"})
+    with pytest.raises(AssertionError, match="reasons that must not occur: dropped x") as e:
+        result.assert_reasons(absent={"dropped"})
     assert "success: 100.0% (3/3" in str(e.value)
 
     unplug = {"lose_device": {"probability": 1.0, "at_s": 1.0}}
@@ -95,7 +95,7 @@ def test_the_docs_campaign_test_runs_as_written(tmp_path) -> None:
     import importlib.util
 
     guide = (ROOT / "docs" / "campaigns.md").read_text()
-    block = guide.split("<!-- test: the kit's campaign -->\n```python\n", 1)[1].split("```", 1)[0]
+    block = guide.split("on 3 seeds -->\n```python\n", 1)[1].split("```", 1)[0]
     path = tmp_path / "test_from_guide.py"
     path.write_text(block)
     spec = importlib.util.spec_from_file_location("test_from_guide", path)

@@ -155,7 +155,8 @@ def test_a_grasp_halted_while_closing_opens_the_gripper_again(tmp_path):
         "name: grasp\ndevice: sim\nrate_hz: 100\n"
         "blackboard: {target: {id: a, position_m: [0.2, 0.0, 0.015]}}\n"
         "tree:\n  sequence:\n"
-        "    - selector: [{timeout: {seconds: 0.05, child: {grasp: {name: mover}}}}, succeed]\n"
+        # 0.1 s reading the load cells empty, then closing (0.3 s of travel): halted at 0.2 s
+        "    - selector: [{timeout: {seconds: 0.2, child: {grasp: {name: mover}}}}, succeed]\n"
         "    - wait: {seconds: 1.0}\n"
     )
     mission, issues = validate_mission(path)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 from test_mission_support import ROOT, patch_entry_points, write
@@ -80,6 +81,8 @@ def test_plugins_lists_types_parameters_and_ports(capsys):
     out = capsys.readouterr().out
     assert "wait  [leaf]" in out and "seconds: float [s] >= 0.0 (required)" in out
     assert "items <- <required>: list" in out and "retry  [decorator]" in out
+    grasp = re.split(r"\n {0,2}\S", out.split("  grasp  [leaf]", 1)[1], maxsplit=1)[0]
+    assert "commands: arm, gripper" in grasp and "fails with: config, grasp_missed" in grasp
 
 
 def test_schema_accepts_the_examples_and_rejects_typos(capsys):

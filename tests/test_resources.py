@@ -49,8 +49,8 @@ def test_the_check_follows_subtrees_and_allows_different_resources(tmp_path):
         "parallel: [{subtree: pick}, {grasp: {name: Squeeze}}]",
         "blackboard: {target: {id: a, position_m: [0.1, 0.0, 0.0]}}\n" + subtrees,
     )
-    (issue,) = validate_mission(clash)[1]
-    assert "can both command the gripper" in issue.message
+    (issue,) = validate_mission(clash)[1]  # one error for the pair, naming what they share
+    assert "can both command the arm and the gripper: approach 'approach'" in issue.message
     fine = mission_file(tmp_path, "parallel: [home, {wait: {seconds: 1.0}}, {log: {message: hi}}]")
     assert validate_mission(fine)[1] == []
 

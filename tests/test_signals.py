@@ -1,4 +1,4 @@
-"""SIGINT and SIGTERM at any moment of a sim run leave a valid report and whole recordings."""
+"""SIGINT and SIGTERM at any moment of a sim run leave a valid report and a whole recording."""
 
 from __future__ import annotations
 
@@ -34,20 +34,17 @@ def start_run(report: Path) -> subprocess.Popen:
     )
 
 
-def assert_whole_lines(path: Path) -> int:
-    """Every line of a recording ends with a newline and (JSON lines) parses; returns the count."""
-    if not path.exists():
+def recorded_ticks(report: Path) -> int:
+    """The recording beside the report (<run>.mcap) reads back whole, with its summary (the
+    shut-down finished it); returns the last tick of its tree status (0 if none yet)."""
+    from arborist.recording.reader import load_run
+
+    recording = report.with_suffix(".mcap")
+    if not recording.exists():
         return 0
-    text = path.read_text(encoding="utf-8")
-    assert text == "" or text.endswith("\n"), f"{path.name} ends in a partial line"
-    lines = text.splitlines()
-    if path.suffix == ".jsonl":
-        for line in lines:
-            json.loads(line)
-    elif lines:
-        width = lines[0].count(",")
-        assert all(line.count(",") == width for line in lines), f"{path.name}: a torn row"
-    return len(lines)
+    log = load_run(report)
+    assert log.complete, f"{recording.name} was not finished: {log.damage}"
+    return max((event.tick for event in log.tree_events), default=0)
 
 
 def moments(count: int, seed: int) -> list[tuple[float, int]]:
@@ -74,10 +71,9 @@ def test_a_signal_at_any_moment_leaves_a_report_and_whole_recordings(tmp_path, d
     data = json.loads(report.read_text(encoding="utf-8"))
     assert data["outcome"] == "interrupted"
     assert signal.Signals(signum).name in data["reason"]
-    ticks = assert_whole_lines(report.with_name("r.tree.jsonl"))
-    assert_whole_lines(report.with_name("r.telemetry.csv"))
+    ticks = recorded_ticks(report)
     if data["ticks"]:
-        assert ticks >= 1  # the tree log holds what was recorded so far
+        assert ticks >= 1  # the recording holds what was recorded so far
 
 
 def test_sighup_is_a_clean_end_too(tmp_path):

@@ -96,6 +96,6 @@ def test_help_shows_defaults_once_and_calibrate_says_what_it_calibrates(capsys):
     assert "(default: calibration.yaml)" in text and "render seed (default: 0)" in text
     assert "(default 9x6)" in text and "(default 9x6) (default" not in text
     assert main(["--help"]) == 0
-    assert "calibrate the camera against a checkerboard" in " ".join(
+    assert "calibrate the arm's encoders, its load cells or the camera" in " ".join(
         capsys.readouterr().out.split()
     )

@@ -56,9 +56,12 @@ def execute(
     record: bool = False,
     view: bool = False,
     report_path: str | Path | None = None,
+    echo_warnings: bool = False,
 ) -> tuple[Any, Any]:
     """Run one case to its end: (RunResult, the finished MissionRun). Never raises for a fault
-    in the run (it is the outcome); KeyboardInterrupt stops the arm and propagates."""
+    in the run (it is the outcome); KeyboardInterrupt stops the arm and propagates.
+    echo_warnings: print the set-up's warnings too (a single case run from the command line);
+    a campaign's cases keep them in their reports only (every case's arm is homed)."""
     from arborist.campaign.faultmix import apply_faults
     from arborist.mission import MissionRun
 
@@ -79,6 +82,7 @@ def execute(
         # Each case is a freshly powered simulated arm (homed at set-up), never one whose flash
         # an earlier case or run saved: cases stay independent of the order they run in.
         device_options={"persist": False} if case.device == "sim" else None,
+        echo_warnings=echo_warnings,
     )
     try:
         run.start()

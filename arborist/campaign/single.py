@@ -53,7 +53,9 @@ def run_one(
     )
     (case,) = spec.cases()
     path = Path(report_path) if report_path else default_report_path(mission, seed, case.device)
-    result, _ = execute(case, observers=observers, record=record, view=view, report_path=path)
+    result, _ = execute(
+        case, observers=observers, record=record, view=view, report_path=path, echo_warnings=True
+    )
     if case.faults:
         result.report.extra["campaign_faults"] = case.faults
         result.report.write(path)

@@ -469,6 +469,11 @@ def _plugins(args: argparse.Namespace) -> int:
                 print(f"      {param.describe()}")
             for port in node_type.ports.values():
                 print(f"      {port.describe()}")
+            if node_type.resources:
+                print(f"      commands: {', '.join(node_type.resources)}")
+            codes = sorted(getattr(node_type.node_class, "failure_codes", ()))
+            if codes:
+                print(f"      fails with: {', '.join(codes)}")
     for name, section in registry.sections().items():
         print(f"section {name}: {section.doc}")
     return 0

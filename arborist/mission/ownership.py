@@ -41,12 +41,17 @@ def check_parallel_resources(
                 continue
             branches = [commanders(child, subtrees) for child in spec.children]
             for (i, first), (j, second) in itertools.combinations(enumerate(branches), 2):
+                # One error per pair of commanders, naming every resource they share.
+                pairs: dict[tuple[int, int], list[str]] = {}
                 for name in sorted(set(first) & set(second)):
-                    a, b = first[name], second[name]
+                    pairs.setdefault((id(first[name]), id(second[name])), []).append(name)
+                for names in pairs.values():
+                    a, b = first[names[0]], second[names[0]]
+                    shared = " and ".join(f"the {name}" for name in names)
                     errors.add(
                         spec.mark,
                         f"parallel '{spec.name}': branches {i + 1} and {j + 1} can both command "
-                        f"the {name}: {a.type} '{a.name}' at {a.mark} and {b.type} '{b.name}' at "
+                        f"{shared}: {a.type} '{a.name}' at {a.mark} and {b.type} '{b.name}' at "
                         f"{b.mark}; a resource has one commander at a time (run them in a "
                         "sequence)",
                     )

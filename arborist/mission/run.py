@@ -393,7 +393,9 @@ class MissionRun:
     robot: an already connected Robot (never closed here); otherwise `connect` (default:
     arborist.drivers.connect with `device_options`) opens one, closed by finish() unless
     keep_robot_open (then by close()). observers: tick observers (their optional close() runs
-    at finish). record: also record the run into <report>.mcap beside the report
+    at finish). echo_warnings: also print the set-up's warnings (an uncalibrated simulated arm
+    homed) on stderr; they are in the report either way. record: also record the run into
+    <report>.mcap beside the report
     (arborist.recording: joint states from the robot's telemetry hook, tree changes, skills'
     publications, object events, the report; what `arborist replay` plays; a RunRecorder the
     caller passes among `observers` is used instead, and a live-plot server among them
@@ -418,6 +420,7 @@ class MissionRun:
         device_options: dict[str, Any] | None = None,
         keep_robot_open: bool = False,
         allow_uncalibrated: bool = False,
+        echo_warnings: bool = True,
     ):
         if (record or view) and report_path is None:
             raise ValueError("MissionRun: record/view need a report_path to record beside")
@@ -435,6 +438,7 @@ class MissionRun:
         self._connect = connect
         self._device_options = dict(device_options or {})
         self.allow_uncalibrated = allow_uncalibrated
+        self.echo_warnings = echo_warnings
         self.report = RunReport(mission.name, self.device, seed, clock=lambda: 0.0)
         self.context: Context | None = None
         self.runner: Runner | None = None
@@ -470,7 +474,7 @@ class MissionRun:
         self.report.clock = robot.now
         # arm-host (#19): an uncalibrated arm is refused on hid, homed on sim, before any move.
         self.report.extra["calibration"] = _ensure_calibrated(
-            robot, self.allow_uncalibrated, self.report
+            robot, self.allow_uncalibrated, self.report, echo=self.echo_warnings
         )
         self.start_s = float(robot.now())
         self.report.start_s = self.start_s
@@ -749,7 +753,7 @@ class MissionRun:
         return problems
 
 
-def _ensure_calibrated(robot: Any, allow: bool, report: RunReport) -> str:
+def _ensure_calibrated(robot: Any, allow: bool, report: RunReport, *, echo: bool = True) -> str:
     """arborist.drivers.homing.ensure_calibrated, its warnings in the report and on stderr."""
     import sys
 
@@ -757,7 +761,8 @@ def _ensure_calibrated(robot: Any, allow: bool, report: RunReport) -> str:
 
     def warn(message: str) -> None:
         report.note(message, level="warning")
-        print(f"arborist: warning: {message}", file=sys.stderr)
+        if echo:
+            print(f"arborist: warning: {message}", file=sys.stderr)
 
     return ensure_calibrated(robot, allow_uncalibrated=allow, warn=warn)
 

@@ -42,6 +42,17 @@ fn noise_counts(value: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
     Ok(noise)
 }
 
+/// The `robot_yaml` argument as text: anything else, or text that is not valid Unicode (a lone
+/// surrogate), is a ValueError naming the argument, like every other problem with it.
+fn robot_yaml_text(value: &Bound<'_, PyAny>) -> PyResult<String> {
+    value.extract::<String>().map_err(|error| {
+        PyValueError::new_err(format!(
+            "robot_yaml: expected the text of a robot description file or a path to one \
+             ({error})"
+        ))
+    })
+}
+
 #[pymethods]
 impl PyFirmware {
     /// `robot_yaml`: the text of a robot description file (a path to one is accepted too);
@@ -60,7 +71,7 @@ impl PyFirmware {
     #[allow(clippy::too_many_arguments)]
     fn new(
         seed: u64,
-        robot_yaml: Option<&str>,
+        robot_yaml: Option<&Bound<'_, PyAny>>,
         arm_seed: u64,
         flash: Option<Vec<u8>>,
         reversed_motor: Vec<i64>,
@@ -80,7 +91,8 @@ impl PyFirmware {
                 .map_err(PyValueError::new_err)?,
         };
         let stuck = joint_mask("stuck_encoder", stuck_encoder)?;
-        let mut sim = sim::Simulator::new(seed, robot_yaml, &build)
+        let robot_yaml = robot_yaml.map(robot_yaml_text).transpose()?;
+        let mut sim = sim::Simulator::new(seed, robot_yaml.as_deref(), &build)
             .map_err(|e| PyValueError::new_err(e.0))?;
         for (joint, stuck) in stuck.iter().enumerate() {
             if *stuck {

@@ -18,6 +18,7 @@ class Wave(Node):
     """
 
     type_name = "wave"
+    resources = ("arm",)  # it commands the arm: held while it runs, stopped if it is halted
     joint = Param(int, 0, minimum=0, maximum=2, doc="joint that waves: 0 base, 1 shoulder, 2 elbow")
     times = Param(int, 2, minimum=1, maximum=20, doc="how many waves (two swings each)")
     amplitude_rad = Param(float, 0.3, unit="rad", minimum=0.01, maximum=2.0, doc="swing size")
