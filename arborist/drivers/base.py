@@ -66,6 +66,8 @@ _ZEROS.setflags(write=False)
 
 
 def _floats(values: np.ndarray) -> tuple[float, ...]:
+    if type(values) is np.ndarray and values.dtype == np.float64:  # the setpoint path's case
+        return tuple(values.tolist())
     return tuple(np.asarray(values, dtype=float).tolist())
 
 
@@ -139,6 +141,10 @@ class Robot(ABC):
         self.ki = np.array([j.gains.ki for j in description.joints])
         self.kd = np.array([j.gains.kd for j in description.joints])
         self._qd_limit = feedforward_limit_rad_s(description, codec)
+        # The same bounds as Python floats: checking 3 numbers in Python beats numpy's per-call
+        # overhead on the setpoint path (the drivers' benchmark, bench/bench_drivers.py).
+        self._bounds = tuple(zip(self._lower.tolist(), self._upper.tolist(), strict=True))
+        self._qd_bounds = tuple((self._qd_limit * (1.0 + 1e-6)).tolist())
         fw = description.firmware
         self.settings: dict[str, float] = {
             "gravity_compensation": int(fw.gravity_compensation),
@@ -350,8 +356,9 @@ class Robot(ABC):
     def check_joints(self, q: Any) -> np.ndarray:
         """q as an array of 3 rad inside the description's limits, or JointLimitError."""
         target = joint_vector(q, "q")
-        if (target >= self._lower).all() and (target <= self._upper).all():
-            return target  # NaN fails both comparisons, so it is caught below
+        values = target.tolist()
+        if all(lo <= v <= hi for v, (lo, hi) in zip(values, self._bounds, strict=True)):
+            return target  # NaN fails every comparison, so it is caught below
         for i, joint in enumerate(self.description.joints):
             value = float(target[i])
             if not (math.isfinite(value) and joint.lower_rad <= value <= joint.upper_rad):
@@ -363,9 +370,10 @@ class Robot(ABC):
         naming the joint, the value and the bound (nothing is sent)."""
         velocity = joint_vector(qd, "qd")
         # A planner at the speed limit lands on it give or take rounding: that is within bound.
-        inside = np.abs(velocity) <= self._qd_limit * (1.0 + 1e-6)
-        if inside.all():
+        values = velocity.tolist()
+        if all(abs(v) <= bound for v, bound in zip(values, self._qd_bounds, strict=True)):
             return np.clip(velocity, -self._qd_limit, self._qd_limit)
+        inside = np.abs(velocity) <= self._qd_limit * (1.0 + 1e-6)
         j = int(np.flatnonzero(~inside)[0])
         raise FeedForwardError(
             self.description.joints[j].name, j, float(velocity[j]), float(self._qd_limit[j])

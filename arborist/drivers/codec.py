@@ -179,14 +179,16 @@ class Codec:
         values (the driver's setpoint path, after its joint-limit check); other slots are 0.
         """
         layout = self._layout(self._requests, server, "request")
-        slots = np.array([layout.fields[name].slot for name in names])
-        head = struct.pack("<I", layout.server.id)
+        slots = [layout.fields[name].slot for name in names]
+        server_id = layout.server.id
         size = self._slots
+        report = struct.Struct(f"<I{size}f")  # float32 slots, rounded to nearest as numpy does
 
         def pack_values(values) -> bytes:
-            out = np.zeros(size, dtype="<f4")
-            out[slots] = values
-            return head + out.tobytes()
+            out = [0.0] * size
+            for slot, value in zip(slots, values, strict=True):
+                out[slot] = value
+            return report.pack(server_id, *out)
 
         return pack_values
 

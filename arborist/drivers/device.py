@@ -126,8 +126,9 @@ class DeviceRobot(Robot):
     # ------------------------------------------------------------------ commands
     def _setpoint_report(self, q: np.ndarray, qd: np.ndarray, enable: bool = True) -> bytes:
         # q and qd were checked (finite, inside the limits and bounds) by Robot.move_joints/stop.
-        ticks = np.concatenate((q, qd)) / self.units.rad_per_tick
-        return self._pack_setpoint(np.append(ticks, 1.0 if enable else 0.0))
+        per_tick = self.units.rad_per_tick
+        values = [*(q / per_tick).tolist(), *(qd / per_tick).tolist(), 1.0 if enable else 0.0]
+        return self._pack_setpoint(values)
 
     def _send_setpoint(self, q: np.ndarray, qd: np.ndarray) -> None:
         self.link.send_setpoint(self._setpoint_report(q, qd))

@@ -6,7 +6,7 @@
         result = campaign("missions/sort.yaml", seeds=range(500), faults={"slip": 0.05},
                           folder=tmp_path)
         result.assert_success_rate(at_least=0.99)
-        result.assert_reasons(only={"weigh_failed", "grasp_failed"})
+        result.assert_reasons(only={"dropped", "grasp_missed"})
 
 It runs an arborist.campaign (the same cases, store and summary as `arborist campaign`) and
 returns a `CampaignCheck`: the rows and the summary, with assertions whose failure message
