@@ -329,6 +329,35 @@ def check_limits(
     Also reports characters YAML does not allow (control characters) at their own line:col.
     Raises YamlSyntaxError; a document with other syntax errors is left to the parser.
     """
+    # libyaml's parser when there is one (an order of magnitude faster); it counts in bytes
+    try:
+        encoded = text.encode("utf-8")
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    except UnicodeEncodeError:  # lone surrogates: only the pure-Python reader takes them
+        encoded, loader = b"", yaml.SafeLoader
+    try:
+        _count_events(yaml.parse(text, Loader=loader), file, max_depth, max_values)
+    except yaml.reader.ReaderError as error:
+        position = error.position
+        if loader is not yaml.SafeLoader:  # a byte offset into the UTF-8 text
+            position = len(encoded[:position].decode("utf-8", "ignore"))
+        problem = f"character #x{error.character:04x} is not allowed in YAML ({error.reason})"
+        raise YamlSyntaxError(_text_mark(text, file, position), problem) from None
+    except yaml.YAMLError:
+        if loader is yaml.SafeLoader:
+            return  # other syntax errors: parse_yaml reports them with their marks
+        # libyaml scans ahead of its events (and since PyYAML 6.0.5 stops at 1000 levels of
+        # its own): the pure-Python parser, event by event, finds a limit before the error.
+        try:
+            _count_events(yaml.parse(text, Loader=yaml.SafeLoader), file, max_depth, max_values)
+        except (yaml.YAMLError, ValueError, OverflowError) as error:
+            if isinstance(error, YamlSyntaxError):
+                raise
+            return  # parse_yaml reports it with its mark
+
+
+def _count_events(events: Any, file: str, max_depth: int, max_values: int) -> None:
+    """check_limits on one parser's event stream: YamlSyntaxError at the first limit passed."""
     # Per open collection: [anchor, values inside, depth below]; per anchor: (values, depth).
     stack: list[list[Any]] = []
     anchors: dict[str, tuple[int, int]] = {}
@@ -353,38 +382,23 @@ def check_limits(
             stack[-1][1] += values
             stack[-1][2] = max(stack[-1][2], depth + 1)
 
-    # libyaml's parser when there is one (an order of magnitude faster); it counts in bytes
-    try:
-        encoded = text.encode("utf-8")
-        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    except UnicodeEncodeError:  # lone surrogates: only the pure-Python reader takes them
-        encoded, loader = b"", yaml.SafeLoader
-    try:
-        for event in yaml.parse(text, Loader=loader):
-            if isinstance(event, yaml.CollectionStartEvent):
-                add(1, 0, event.start_mark)
-                stack.append([event.anchor, 1, 0])
-            elif isinstance(event, yaml.CollectionEndEvent):
-                anchor, values, depth = stack.pop()
-                if anchor is not None:
-                    anchors[anchor] = (values, depth)
-            elif isinstance(event, yaml.ScalarEvent):
-                add(1, 0, event.start_mark)
-                if event.anchor is not None:
-                    anchors[event.anchor] = (1, 0)
-            elif isinstance(event, yaml.AliasEvent):
-                if event.anchor in anchors:
-                    values, depth = anchors[event.anchor]
-                    add(values, depth, event.start_mark)
-                # an alias to an open or unknown anchor: the composer reports it
-    except yaml.reader.ReaderError as error:
-        position = error.position
-        if loader is not yaml.SafeLoader:  # a byte offset into the UTF-8 text
-            position = len(encoded[:position].decode("utf-8", "ignore"))
-        problem = f"character #x{error.character:04x} is not allowed in YAML ({error.reason})"
-        raise YamlSyntaxError(_text_mark(text, file, position), problem) from None
-    except yaml.YAMLError:
-        return  # other syntax errors: parse_yaml reports them with their marks
+    for event in events:
+        if isinstance(event, yaml.CollectionStartEvent):
+            add(1, 0, event.start_mark)
+            stack.append([event.anchor, 1, 0])
+        elif isinstance(event, yaml.CollectionEndEvent):
+            anchor, values, depth = stack.pop()
+            if anchor is not None:
+                anchors[anchor] = (values, depth)
+        elif isinstance(event, yaml.ScalarEvent):
+            add(1, 0, event.start_mark)
+            if event.anchor is not None:
+                anchors[event.anchor] = (1, 0)
+        elif isinstance(event, yaml.AliasEvent):
+            if event.anchor in anchors:
+                values, depth = anchors[event.anchor]
+                add(values, depth, event.start_mark)
+            # an alias to an open or unknown anchor: the composer reports it
 
 
 @dataclass(frozen=True)

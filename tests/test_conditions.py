@@ -167,11 +167,7 @@ def test_the_reference_examples_validate(tmp_path):
     reference = (Path(__file__).resolve().parents[1] / "docs" / "mission-reference.md").read_text()
     blocks = re.findall(r"```yaml\n(.*?)```", reference, re.DOTALL)
     for heading in ("tree:\n  sequence:\n    - log: {message: red one", "subtrees:\n  count_up:"):
-        (block,) = [b for b in blocks if b.startswith(heading)]
+        (block,) = [b for b in blocks if heading in b]  # whole missions, their blackboard too
         path = tmp_path / "example.yaml"
-        path.write_text(
-            "name: example\ndevice: mock\n"
-            "blackboard: {target: {colour: red}, count: 0, stop: false, stopped: false,"
-            " apples: 0, pears: 0, total: 0}\n" + block
-        )
+        path.write_text("name: example\ndevice: mock\n" + block)
         assert [str(i) for i in validate_mission(path)[1]] == []
