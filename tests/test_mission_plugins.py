@@ -164,6 +164,8 @@ def _node(**attributes):
         (_node(setup=lambda self: None), "setup() must accept **kwargs"),
         (_node(name=Param(str, "x")), "parameter 'name' is a reserved name"),
         (_node(speed=Param(float, -1.0, minimum=0.0)), "default of parameter 'speed'"),
+        # a helper named as one of the base class's own (place's `_release` once broke the sort)
+        (_node(_release_resources=lambda self: None), "defines _release_resources, which"),
     ],
 )
 def test_registration_checks_name_the_plugin_node_and_problem(cls, problem):

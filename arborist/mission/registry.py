@@ -8,6 +8,7 @@ and what is wrong.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import importlib.metadata
@@ -79,6 +80,35 @@ class PluginError(ValueError):
     """A plugin is malformed; the message names the plugin, the node type and the problem."""
 
 
+@functools.cache
+def _internal_names() -> dict[str, str]:
+    """The private methods the node base classes use themselves, by name -> defining class:
+    a plugin that defines one of them (e.g. its own `_release_resources`) breaks the base."""
+    names: dict[str, str] = {}
+    for base in Node.__mro__:
+        if base.__module__.startswith(("arborist.", "behaviours.")):
+            for name, value in vars(base).items():
+                if name.startswith("_") and not name.startswith("__") and callable(value):
+                    names.setdefault(name, base.__name__)
+    return names
+
+
+def _shadowing_problem(cls: type) -> str | None:
+    internal = _internal_names()
+    for klass in cls.__mro__:
+        if klass is Node or not (isinstance(klass, type) and issubclass(klass, Node)):
+            continue
+        if klass.__module__.startswith(("arborist.behaviours", "behaviours.")):
+            continue  # the base classes themselves
+        for name in vars(klass):
+            if name in internal:
+                return (
+                    f"defines {name}, which arborist.behaviours.{internal[name]} uses itself "
+                    "(claiming and handing back its resources); give it another name"
+                )
+    return None
+
+
 def _lifecycle_problem(cls: type) -> str | None:
     base = DecoratorNode if issubclass(cls, DecoratorNode) else Node
     if cls.update is base.update or cls.update is py_trees.behaviour.Behaviour.update:
@@ -120,7 +150,7 @@ def node_type_from_class(cls: Any, plugin: str) -> NodeType:
         )
     if not (cls.__doc__ or "").strip():
         raise PluginError(f"{where}: needs a docstring (it is the node's help text)")
-    problem = _lifecycle_problem(cls)
+    problem = _lifecycle_problem(cls) or _shadowing_problem(cls)
     if problem:
         raise PluginError(f"{where}: {problem}")
     seen: set[str] = set()
