@@ -18,7 +18,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Write a recorded run (<run>.mcap) as CSV files in DIR: telemetry.csv (the columns "
             "of the drivers' telemetry CSV), tree_events.csv and object_events.csv. RUN is the "
-            "report path, the .mcap file or the stem, e.g. runs/sort-0."
+            "report path, the .mcap file or the stem, e.g. runs/sort-sim-0."
         ),
     )
     export.add_argument("run", metavar="RUN", help="report path, .mcap file or stem of the run")

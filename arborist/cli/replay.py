@@ -14,7 +14,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Play a recorded run (its recording <run>.mcap beside the report <run>.json: arm, "
             "tree, world and objects) back in the meshcat scene. RUN is the report path, the "
-            ".mcap file or the stem, e.g. runs/sort-0. Runs of the older format (<run>."
+            ".mcap file or the stem, e.g. runs/sort-sim-0. Runs of the older format (<run>."
             "telemetry.csv and <run>.tree.jsonl) still play. A recording with nothing to play "
             "is an error (exit 2)."
         ),

@@ -66,8 +66,6 @@ _ZEROS.setflags(write=False)
 
 
 def _floats(values: np.ndarray) -> tuple[float, ...]:
-    if type(values) is np.ndarray and values.dtype == np.float64:  # the setpoint path's case
-        return tuple(values.tolist())
     return tuple(np.asarray(values, dtype=float).tolist())
 
 

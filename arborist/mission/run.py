@@ -739,7 +739,7 @@ class MissionRun:
                 except Exception as error:
                     problems.append(f"closing observer {observer!r}: {error_reason(error)}")
         recorder = self._recorder()
-        failure = getattr(getattr(recorder, "log", None), "failure", "")
+        failure = recorder.log.failure if recorder is not None else ""
         if failure:
             self._recording_error = f"the recording was cut short: {failure}"
             problems.append(self._recording_error)

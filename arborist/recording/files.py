@@ -1,7 +1,7 @@
-"""The files of one recorded run, named after its report: runs/sort-0.json -> runs/sort-0.*.
+"""The files of one recorded run, named after its report: runs/sort-sim-0.json -> runs/sort-sim-0.*.
 
-    runs/sort-0.json    the run report (JSON)
-    runs/sort-0.mcap    the recording: every channel of arborist.recording.channels
+    runs/sort-sim-0.json    the run report (JSON)
+    runs/sort-sim-0.mcap    the recording: every channel of arborist.recording.channels
 
 Runs recorded before the MCAP format left `<run>.telemetry.csv` and `<run>.tree.jsonl`
 instead; `arborist replay` still plays those (`RunFiles.telemetry` / `.tree` name them).

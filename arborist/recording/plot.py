@@ -1,6 +1,6 @@
 """A picture of a run: joints against setpoints, velocities, load cells, gripper, tree, cycles.
 
-    plot_run(load_run("runs/sort-0"), "sort-0.png")
+    plot_run(load_run("runs/sort-sim-0"), "sort-sim-0.png")
 
 Six panels sharing the time axis (robot time, s), top to bottom: joint angles (solid) against
 their setpoints (dashed), joint velocities, load-cell torques, gripper opening, and the tree's
