@@ -367,9 +367,12 @@ def test_a_live_run_frames_the_cell_and_shows_every_tree_row(tmp_path):
                 for k in range(n_rows)]  # fmt: skip
         legend = box(panel_px(pitch, 2 * pitch, w, h), -3, (h, w))
 
-        def drawn(image):
-            return all(label_text(image[r]).sum() > 40 for r in rows) and (
-                status_mask(image[legend], RED).sum() > 100
+        def drawn(image):  # every row, the legend, and the root's success: the run has ended
+            root = status_mask(image[rows[0]], GREEN)
+            return (
+                all(label_text(image[r]).sum() > 40 for r in rows)
+                and status_mask(image[legend], RED).sum() > 100
+                and root.sum() > 0.3 * root.size
             )
 
         image = wait_for(browser, drawn, 60)
