@@ -239,9 +239,44 @@ def parse_yaml(text: str, file: str = "<string>") -> tuple[Any, Locations]:
 
 
 def load_yaml(path: str | Path) -> tuple[Any, Locations]:
-    """Read and parse a YAML file; errors name the file."""
+    """Read and parse a YAML file; errors name the file.
+
+    A file read again unchanged (same size, inode and modification time) in the same process
+    is not parsed again (by the same parser): the robot description, say, is read by the
+    mission loader, the world check and the kinematics. Each call gets its own copy of the
+    values and marks, so a caller may change what it got.
+    """
     path = Path(path)
-    return parse_yaml(read_source(path), str(path))
+    try:
+        info = os.stat(path)
+    except (OSError, ValueError):
+        info = None  # read_source names the problem
+    key = (str(path), info.st_ino, info.st_size, info.st_mtime_ns, FAST_LOADER) if info else None
+    cached = _PARSED.get(key) if key else None
+    if cached is None:
+        cached = parse_yaml(read_source(path), str(path))
+        if key is not None and stat.S_ISREG(info.st_mode):
+            if len(_PARSED) >= _PARSED_FILES:
+                del _PARSED[next(iter(_PARSED))]
+            _PARSED[key] = cached
+    data, locations = cached
+    return _copied(data), Locations(locations.file, dict(locations.marks))
+
+
+#: How many parsed files load_yaml keeps (the oldest goes first): a mission, its includes, the
+#: robot, world and camera files are a dozen.
+_PARSED_FILES = 64
+_PARSED: dict[tuple[Any, ...], tuple[Any, Locations]] = {}
+"""(path as given, inode, size, mtime in ns, the parser) -> (data, locations)."""
+
+
+def _copied(value: Any) -> Any:
+    """A copy of parsed YAML data: its mappings and lists new, its scalars (immutable) shared."""
+    if isinstance(value, dict):
+        return {key: _copied(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_copied(item) for item in value]
+    return value
 
 
 #: The largest YAML file read (bytes): hand-written files are a few kB; this refuses endless ones.

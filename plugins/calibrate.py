@@ -13,7 +13,13 @@ import numpy as np
 from arborist.behaviours import Param, Status
 from arborist.plugins.skill_support import Skill
 
-from arborist.drivers.homing import CalibrationError, check_encoders, check_still, check_zero
+
+def _homing():
+    """arborist.drivers.homing, imported when a calibration runs: loading the plugin (for
+    `arborist validate`, say) does not pay for the driver stack (~20 ms)."""
+    from arborist.drivers import homing
+
+    return homing
 
 
 class Calibrate(Skill):
@@ -35,9 +41,10 @@ class Calibrate(Skill):
         if robot.status().calibrated:
             self.phase = "done"
             return
+        homing = _homing()
         try:
-            check_encoders(robot)
-        except CalibrationError as error:
+            homing.check_encoders(robot)
+        except homing.CalibrationError as error:
             self.problem = str(error)
 
     def update(self) -> Status:
@@ -54,14 +61,15 @@ class Calibrate(Skill):
         stack = np.array(self.samples)
         self.samples = []
         self.until_s = self.context.now() + self.average_s
+        homing = _homing()
         try:
             if self.phase == "averaging":
-                check_still(robot, robot.units.rad_to_ticks(np.ptp(stack, axis=0)))
+                homing.check_still(robot, robot.units.rad_to_ticks(np.ptp(stack, axis=0)))
                 robot.calibrate(store=self.store, measured_rad=stack.mean(axis=0))
                 self.phase = "checking"
                 return Status.RUNNING
-            check_zero(stack.mean(axis=0))
-        except CalibrationError as error:
+            homing.check_zero(stack.mean(axis=0))
+        except homing.CalibrationError as error:
             return self.fail(f"calibration failed: {error}", code="calibration_failed")
         self.context.log(f"calibrated the arm (serial {robot.serial}) at the calibration pose")
         self.feedback_message = "calibrated"

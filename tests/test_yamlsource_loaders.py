@@ -196,3 +196,21 @@ def test_values_yaml_cannot_build_are_errors_at_their_place(loader, text, where,
     with pytest.raises(YamlSyntaxError) as raised:
         parse_yaml(text, "doc.yaml")
     assert str(raised.value).startswith(where) and says in str(raised.value)
+
+
+def test_a_file_read_again_is_a_fresh_copy_and_a_changed_file_is_read_anew(tmp_path):
+    from arborist.yamlsource import load_yaml
+
+    path = tmp_path / "cell.yaml"
+    path.write_text("bins:\n  - {name: red, x_m: 0.1}\n")
+    first, where = load_yaml(path)
+    first["bins"][0]["name"] = "changed by the caller"
+    where.marks.clear()
+    again, where_again = load_yaml(path)
+    assert again == {"bins": [{"name": "red", "x_m": 0.1}]}
+    assert str(where_again.of(("bins", 0, "x_m"))) == f"{path}:2:22"
+    path.write_text("bins:\n  - {name: blue, x_m: 0.25}\n")
+    assert load_yaml(path)[0] == {"bins": [{"name": "blue", "x_m": 0.25}]}
+    path.write_text("bins: [\n")
+    with pytest.raises(YamlSyntaxError, match=r"cell\.yaml:2:1"):
+        load_yaml(path)

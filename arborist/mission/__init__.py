@@ -8,34 +8,48 @@ Modules: load (files, includes, core fields, sections), parse (node syntax), val
 decorators), build (py_trees behaviours), run (the tick loop), report (JSON run report),
 context (what nodes reach), schema (JSON Schema), sections (plugin sections), terminal (the
 terminal view).
+
+Names are imported on first use (PEP 562 `__getattr__`): `arborist validate` needs the loader
+and the registry, not the tick loop, the report writer or the recorder.
 """
 
-from arborist.mission.build import build_node, build_tree
-from arborist.mission.context import Context
-from arborist.mission.errors import ErrorCollector, InvalidMissionError, Issue, Scope, suggest
-from arborist.mission.load import Mission, load_mission
-from arborist.mission.registry import (
-    ENTRY_POINT_GROUP,
-    PluginError,
-    Registry,
-    builtin_registry,
-    default_registry,
-)
-from arborist.mission.report import OUTCOMES, RunReport
-from arborist.mission.run import (
-    EXIT_CODES,
-    Connector,
-    MissionRun,
-    RunResult,
-    TickObserver,
-    TickSnapshot,
-    default_report_path,
-    run_mission,
-)
-from arborist.mission.schema import mission_schema
-from arborist.mission.sections import Section
-from arborist.mission.types import NodeSpec, NodeType
-from arborist.mission.validate import check_mission, validate_mission
+from arborist.lazy import lazy_exports
+
+_SOURCES = {
+    "arborist.mission.build": ("build_node", "build_tree"),
+    "arborist.mission.context": ("Context",),
+    "arborist.mission.errors": (
+        "ErrorCollector",
+        "InvalidMissionError",
+        "Issue",
+        "Scope",
+        "suggest",
+    ),
+    "arborist.mission.load": ("Mission", "load_mission"),
+    "arborist.mission.registry": (
+        "ENTRY_POINT_GROUP",
+        "PluginError",
+        "Registry",
+        "builtin_registry",
+        "default_registry",
+    ),
+    "arborist.mission.report": ("OUTCOMES", "RunReport"),
+    "arborist.mission.run": (
+        "EXIT_CODES",
+        "Connector",
+        "MissionRun",
+        "RunResult",
+        "TickObserver",
+        "TickSnapshot",
+        "default_report_path",
+        "run_mission",
+    ),
+    "arborist.mission.schema": ("mission_schema",),
+    "arborist.mission.sections": ("Section",),
+    "arborist.mission.types": ("NodeSpec", "NodeType"),
+    "arborist.mission.validate": ("check_mission", "validate_mission"),
+}
+_MODULE_OF = {name: module for module, names in _SOURCES.items() for name in names}
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -70,3 +84,5 @@ __all__ = [
     "suggest",
     "validate_mission",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, _MODULE_OF, globals())
