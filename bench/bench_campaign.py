@@ -9,13 +9,20 @@ a campaign on a 1-worker cluster and one on a 2-worker cluster (run_campaign aga
 cluster's scheduler; every run into a fresh store, so every case runs). Each cluster is
 started and warmed (the mission loaded and run once on each worker, as the bare loop is
 warmed) before its timing and closed after it; the start-up is printed apart, as a fixed cost
-per campaign. Beside wall time, the CPU time per case is printed (of the runs, and of this
-process: client, scheduler thread and store); it depends less on what else the machine runs.
-Targets: 2 workers >= 1.8x the cases per second of 1 (this machine has 2 cores) and the
-campaign's wall time per case on 1 worker <= 5 % over bare. On a shared machine look at the
-spread over rounds and at the CPU figures.
+per campaign.
 
-    python bench/bench_campaign.py [--cases 24] [--rounds 3] [--short]
+Two rates per way: the batch's (cases / wall time of the run of N) and the steady one, while
+every worker has a case (the completions from the w-th to the (N-w)-th of w workers, w = 1
+for bare and in process): the rate a long campaign keeps. A batch of N ends with workers
+running dry one by one, a fixed cost per campaign like the start-up (about half a case on 2
+workers: 4 % of a run of 24), which a campaign of a thousand cases does not feel. The targets
+are on the steady rates: 2 workers >= 1.8x the cases per second of 1 (this machine has 2
+cores) and the wall time per case on 1 worker <= 5 % over bare. Beside wall time: the CPU time
+per case (of the runs, and of this process: client, scheduler thread and store) and the share
+of this VM's CPU time the hypervisor stole during each way (/proc/stat), which is what makes
+figures on this shared machine move from run to run; look at the spread over rounds.
+
+    python bench/bench_campaign.py [--cases 24] [--rounds 4] [--short]
 """
 
 from __future__ import annotations
@@ -35,11 +42,53 @@ TARGET_SPEEDUP = 1.8
 TARGET_OVERHEAD = 0.05
 
 
-def bare(mission, seeds: range) -> tuple[float, float]:
-    """(wall s, CPU s) for the cases as plain MissionRun runs in this process."""
+class Timing:
+    """One way's run of the cases: wall s, CPU s (runs), CPU s here (client), completion times
+    (s from the start, sorted) and the hypervisor's steal share meanwhile."""
+
+    def __init__(self, wall_s: float, cpu_s: float, here_s: float, done_s: list[float], steal):
+        self.wall_s, self.cpu_s, self.here_s = wall_s, cpu_s, here_s
+        self.done_s, self.steal = sorted(done_s), steal
+
+    def steady_rate(self, workers: int) -> float:
+        """Cases per second from the workers-th completion to the (N - workers)-th."""
+        first, last = workers - 1, len(self.done_s) - workers - 1
+        if last <= first:
+            return len(self.done_s) / self.wall_s
+        return (last - first) / (self.done_s[last] - self.done_s[first])
+
+
+def steal_share():
+    """A function giving the share of CPU time stolen by the hypervisor since steal_share()
+    was called (0..1; None where /proc/stat has no steal column)."""
+
+    def read() -> tuple[int, int] | None:
+        try:
+            fields = Path("/proc/stat").read_text().splitlines()[0].split()[1:]
+        except OSError:
+            return None
+        if len(fields) < 8:
+            return None
+        ticks = [int(f) for f in fields[:8]]
+        return ticks[7], sum(ticks)
+
+    before = read()
+
+    def since() -> float | None:
+        after = read()
+        if before is None or after is None or after[1] == before[1]:
+            return None
+        return (after[0] - before[0]) / (after[1] - before[1])
+
+    return since
+
+
+def bare(mission, seeds: range) -> Timing:
+    """The cases as plain MissionRun runs in this process."""
     from arborist.mission import MissionRun
 
-    start, cpu = time.perf_counter(), time.process_time()
+    steal = steal_share()
+    start, cpu, done = time.perf_counter(), time.process_time(), []
     for seed in seeds:
         run = MissionRun(mission, device="sim", seed=seed)
         run.start()
@@ -47,19 +96,27 @@ def bare(mission, seeds: range) -> tuple[float, float]:
         run.finish(outcome, reason)
         if outcome != "success":
             sys.exit(f"seed {seed}: the mission ended '{outcome}': {reason}")
-    return time.perf_counter() - start, time.process_time() - cpu
+        done.append(time.perf_counter() - start)
+    wall = time.perf_counter() - start
+    return Timing(wall, time.process_time() - cpu, 0.0, done, steal())
 
 
-def in_process(spec) -> tuple[float, float]:
-    """(wall s, CPU s) for the campaign's cases run in this process (workers=0)."""
+def campaign(spec, **where) -> tuple[Timing, float]:
+    """The campaign's cases (a fresh store: all run) in this process or on a scheduler;
+    (its Timing with the CPU here, the CPU time of this process)."""
     from arborist.campaign import run_campaign
 
+    steal = steal_share()
+    done: list[float] = []
     start, cpu = time.perf_counter(), time.process_time()
     with tempfile.TemporaryDirectory() as folder:
-        result = run_campaign(spec, folder, workers=0)
+        result = run_campaign(
+            spec, folder, on_case=lambda _: done.append(time.perf_counter() - start), **where
+        )
+    here = time.process_time() - cpu
     if result.ran != len(spec.seeds):
         sys.exit(f"expected {len(spec.seeds)} cases to run, {result.ran} did")
-    return time.perf_counter() - start, time.process_time() - cpu
+    return Timing(result.wall_s, here, here, done, steal()), here
 
 
 def _rss_mb() -> float:
@@ -96,19 +153,12 @@ class Cluster:
         self.client.run(_warm, MISSION, world)
         self.warm_s = time.perf_counter() - start - self.start_s
 
-    def campaign(self, spec) -> tuple[float, float, float]:
-        """(wall s, workers' CPU s, this process's CPU s: client, scheduler and store) for the
-        campaign's cases on this cluster (a fresh store: all of them run)."""
-        from arborist.campaign import run_campaign
-
+    def campaign(self, spec) -> Timing:
+        """The campaign's cases on this cluster; cpu_s is the workers' CPU time."""
         workers_cpu = sum(self.client.run(_cpu_s).values())
-        cpu = time.process_time()
-        with tempfile.TemporaryDirectory() as folder:
-            result = run_campaign(spec, folder, scheduler=self.cluster.scheduler_address)
-        if result.ran != len(spec.seeds):
-            sys.exit(f"expected {len(spec.seeds)} cases to run, {result.ran} did")
-        here = time.process_time() - cpu
-        return result.wall_s, sum(self.client.run(_cpu_s).values()) - workers_cpu, here
+        timing, _ = campaign(spec, scheduler=self.cluster.scheduler_address)
+        timing.cpu_s = sum(self.client.run(_cpu_s).values()) - workers_cpu
+        return timing
 
     def rss_mb(self) -> list[float]:
         return sorted(self.client.run(_rss_mb).values())
@@ -117,81 +167,99 @@ class Cluster:
         self._stack.close()
 
 
+WORKERS = {"bare": 1, "in process": 1, "1 worker": 1, "2 workers": 2}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=24, help="cases per measurement")
-    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds")
-    parser.add_argument("--short", action="store_true", help="4 cases, 1 round (a smoke run)")
+    parser.add_argument("--rounds", type=int, default=4, help="interleaved rounds")
+    parser.add_argument("--short", action="store_true", help="6 cases, 1 round (a smoke run)")
     args = parser.parse_args()
-    cases, rounds = (4, 1) if args.short else (args.cases, args.rounds)
+    cases, rounds = (6, 1) if args.short else (args.cases, args.rounds)
+    if cases < 6 or rounds < 1:
+        parser.error("--cases must be >= 6 and --rounds >= 1")
 
     from arborist.campaign import CampaignSpec
     from arborist.campaign.execute import load_mission_for
 
-    logging.getLogger("distributed").setLevel(logging.ERROR)
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
     seeds = range(cases)
     spec = CampaignSpec.build(MISSION, seeds=seeds)
     world = spec.worlds[0]
     mission = load_mission_for(MISSION, world, {})
     bare(mission, range(1))  # imports and first-run costs out of the timing
-    wall: dict[str, list[float]] = {"bare": [], "in process": [], "1 worker": [], "2 workers": []}
-    cpu: dict[str, list[float]] = {name: [] for name in wall}  # runs (bare) or workers
-    client_cpu: dict[str, list[float]] = {name: [] for name in wall}
+    runs: dict[str, list[Timing]] = {name: [] for name in WORKERS}
     startup: dict[int, tuple[float, float]] = {}
     memory: dict[int, list[float]] = {}
     for _ in range(rounds):
-        for name in wall:
+        for name in WORKERS:
             if name == "bare":
-                (w, c), here = bare(mission, seeds), 0.0
+                timing = bare(mission, seeds)
             elif name == "in process":
-                (w, c), here = in_process(spec), 0.0
+                timing, _ = campaign(spec, workers=0)
+                timing.here_s = 0.0
             else:
-                n = int(name[0])
+                n = WORKERS[name]
                 cluster = Cluster(n, world)
                 try:
-                    w, c, here = cluster.campaign(spec)
+                    timing = cluster.campaign(spec)
                     startup[n], memory[n] = (cluster.start_s, cluster.warm_s), cluster.rss_mb()
                 finally:
                     cluster.close()
-            wall[name].append(w)
-            cpu[name].append(c)
-            client_cpu[name].append(here)
+            runs[name].append(timing)
+    report(runs, cases, rounds, startup, memory)
 
+
+def _rounds(values: list[float], form: str) -> str:
+    return ", ".join(format(v, form) for v in values)
+
+
+def report(runs, cases: int, rounds: int, startup, memory) -> None:
+    median = statistics.median
     print(f"{cases} cases of {Path(MISSION).name} on the sim x {rounds} round(s), interleaved")
-    for name, samples in wall.items():
-        rates = [cases / t for t in samples]
+    steady = {
+        name: [t.steady_rate(WORKERS[name]) for t in timings] for name, timings in runs.items()
+    }
+    for name, timings in runs.items():
+        steals = [t.steal for t in timings if t.steal is not None]
         print(
-            f"  {name:10s} {statistics.median(rates):6.2f} cases/s  "
-            f"({cases / max(rates):.2f}-{cases / min(rates):.2f} s per run of {cases}; "
-            f"{1000 * statistics.median(samples) / cases:.0f} ms wall per case; CPU per case "
-            f"{1000 * statistics.median(cpu[name]) / cases:.0f} ms running + "
-            f"{1000 * statistics.median(client_cpu[name]) / cases:.0f} ms client)"
+            f"  {name:10s} {median(steady[name]):5.2f} cases/s steady, "
+            f"{median([cases / t.wall_s for t in timings]):5.2f} batch "
+            f"({median([t.wall_s for t in timings]):.1f} s per run of {cases}); CPU per case "
+            f"{1000 * median([t.cpu_s for t in timings]) / cases:.0f} ms running + "
+            f"{1000 * median([t.here_s for t in timings]) / cases:.0f} ms client"
+            + (f"; stolen {median(steals):.0%}" if steals else "")
         )
-    speedups = [one / two for one, two in zip(wall["1 worker"], wall["2 workers"], strict=True)]
-    overheads = [w / b - 1 for w, b in zip(wall["1 worker"], wall["bare"], strict=True)]
-    cpu_overhead = statistics.median(cpu["1 worker"]) / statistics.median(cpu["bare"]) - 1
-    cpu_total = statistics.median(
-        [c + h for c, h in zip(cpu["1 worker"], client_cpu["1 worker"], strict=True)]
-    )
-    cpu_total_overhead = cpu_total / statistics.median(cpu["bare"]) - 1
-    speedup, overhead = statistics.median(speedups), statistics.median(overheads)
-    own = [c / b - 1 for c, b in zip(cpu["in process"], cpu["bare"], strict=True)]
+    speedups = [two / one for one, two in zip(steady["1 worker"], steady["2 workers"], strict=True)]
+    batch = [
+        one.wall_s / two.wall_s
+        for one, two in zip(runs["1 worker"], runs["2 workers"], strict=True)
+    ]
+    overheads = [b / w - 1 for w, b in zip(steady["1 worker"], steady["bare"], strict=True)]
+    own = [c.cpu_s / b.cpu_s - 1 for c, b in zip(runs["in process"], runs["bare"], strict=True)]
+    speedup, overhead = median(speedups), median(overheads)
     print(
-        f"2 workers vs 1: {speedup:.2f}x (rounds: {', '.join(f'{s:.2f}' for s in speedups)}); "
+        f"2 workers vs 1: {speedup:.2f}x steady (rounds: {_rounds(speedups, '.2f')}); "
         f"target >= {TARGET_SPEEDUP}x: {'meets' if speedup >= TARGET_SPEEDUP else 'MISSES'}"
     )
+    print(f"  batch of {cases}, with the workers running dry: {median(batch):.2f}x "
+          f"(rounds: {_rounds(batch, '.2f')})")  # fmt: skip
     print(
-        f"campaign on 1 worker vs bare MissionRun: {overhead:+.1%} per case (rounds: "
-        f"{', '.join(f'{o:+.1%}' for o in overheads)}); target <= {TARGET_OVERHEAD:.0%}: "
+        f"campaign on 1 worker vs bare MissionRun: {overhead:+.1%} per case steady (rounds: "
+        f"{_rounds(overheads, '+.1%')}); target <= {TARGET_OVERHEAD:.0%}: "
         f"{'meets' if overhead <= TARGET_OVERHEAD else 'MISSES'}"
     )
     print(
-        f"  the campaign's own work per case (in process, CPU): {statistics.median(own):+.1%} "
-        f"(rounds: {', '.join(f'{o:+.1%}' for o in own)})"
+        f"  the campaign's own work per case (in process, CPU): {median(own):+.1%} "
+        f"(rounds: {_rounds(own, '+.1%')})"
     )
+    cpu_one = median([t.cpu_s for t in runs["1 worker"]])
+    cpu_bare = median([t.cpu_s for t in runs["bare"]])
+    client = median([t.here_s for t in runs["1 worker"]])
     print(
-        f"  in CPU time: the worker {cpu_overhead:+.1%}, with the client, scheduler and store "
-        f"{cpu_total_overhead:+.1%}"
+        f"  in CPU time: the worker {cpu_one / cpu_bare - 1:+.1%}, with the client, scheduler "
+        f"and store {(cpu_one + client) / cpu_bare - 1:+.1%}"
     )
     for n, (start_s, warm_s) in startup.items():
         print(

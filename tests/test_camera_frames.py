@@ -86,6 +86,63 @@ def test_the_sim_camera_delivers_pictures_a_latency_after_they_were_taken():
         capture.close()
 
 
+class CountingCamera:
+    """The sim camera's snapshot and render, counting the pictures drawn and by which thread."""
+
+    def __init__(self):
+        self.world = load_world(WORLDS_DIR / "moving.yaml")
+        self.camera = SimCamera(self.world, *_sim_camera())
+        self.drawn: list[str] = []
+
+    def render(self, scene) -> np.ndarray:
+        self.drawn.append(threading.current_thread().name)
+        return self.camera.render(scene)
+
+
+def _look(capture, now, world, ticks: int, every: int, tick_s: float = 0.0) -> list:
+    frames = []
+    for tick in range(ticks):
+        time.sleep(tick_s)  # wall time for the worker, as a paced run has
+        now[0] = tick * 0.01
+        world.step(0.01)
+        capture.poll()
+        if tick % every == 0:
+            frames.append(capture.latest())
+    return frames
+
+
+def test_a_picture_nobody_is_shown_is_never_drawn():
+    # A node that looks now and then (detect) sees one picture in many: the rest stay snapshots.
+    sim, now = CountingCamera(), [0.0]
+    capture = ScheduledCapture(sim.camera.snapshot, sim.render, lambda: now[0], rate_hz=30.0)
+    try:
+        frames = _look(capture, now, sim.world, ticks=300, every=50)  # 3 s, a look every 0.5 s
+        delivered = {frame.number for frame in frames if frame is not None}
+        assert capture.taken > 80
+        assert len(sim.drawn) == len(delivered) <= 6
+        assert all(name == threading.current_thread().name for name in sim.drawn)
+    finally:
+        capture.close()
+
+
+def test_a_consumer_looking_every_frame_gets_pictures_drawn_ahead_once():
+    # A tracker looks every tick: each picture is drawn on the worker before it is due, and
+    # none twice; only those the worker had not begun are drawn in the tick (`late`).
+    sim, now = CountingCamera(), [0.0]
+    capture = ScheduledCapture(
+        sim.camera.snapshot, sim.render, lambda: now[0], rate_hz=30.0, latency_s=0.05
+    )
+    try:
+        looked = _look(capture, now, sim.world, ticks=100, every=1, tick_s=0.003)
+        frames = [frame for frame in looked if frame is not None]
+        assert len({f.number for f in frames}) >= 25
+        assert len(sim.drawn) <= capture.taken
+        in_tick = sim.drawn.count(threading.current_thread().name)
+        assert in_tick == capture.late < capture.taken / 2, (capture.late, capture.taken)
+    finally:
+        capture.close()
+
+
 def test_a_sim_picture_is_the_same_whichever_thread_renders_it():
     world = load_world(WORLDS_DIR / "moving.yaml")
     camera = SimCamera(world, *_sim_camera())

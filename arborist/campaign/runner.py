@@ -35,6 +35,18 @@ IN_FLIGHT_PER_WORKER = 3
 """Cases submitted ahead per worker: enough to keep it busy, few enough to stay small."""
 
 
+QUIET_DASK = {
+    "distributed.worker.profile.enabled": False,  # a stack sample of every thread each 10 ms
+    "distributed.admin.tick.interval": "1s",  # event-loop lag check, 20 ms
+    "distributed.admin.system-monitor.interval": "2s",  # psutil readings, 500 ms
+    "distributed.admin.system-monitor.gil.enabled": False,  # GIL contention sampling
+    "distributed.worker.memory.monitor-interval": "1s",  # RSS check against the limit, 100 ms
+}
+"""Dask settings for a local cluster of campaign workers: housekeeping timers at intervals that
+suit tasks of a second or more. They halve the client's CPU time per case (measured: 20-35 ms
+a task -> 13-16 ms, 2 workers, tasks of 0.5 s)."""
+
+
 def default_workers() -> int:
     """One worker per core this process may use."""
     try:
@@ -90,14 +102,16 @@ def local_cluster(workers: int) -> Iterator[Any]:
 
     Its workers start without Dask's MALLOC_TRIM_THRESHOLD_=65536 (glibc's own trimming
     instead): trimming the heap on every free costs a simulator run about 10 % more CPU in
-    system time (measured on the sort mission), and a case holds little memory.
+    system time (measured on the sort mission), and a case holds little memory. Dask's own
+    housekeeping runs less often (QUIET_DASK): on a machine whose every core runs a case, the
+    scheduler's and workers' 10-100 ms timers are CPU taken from the cases.
     """
     require("distributed")
     import dask
     from distributed import LocalCluster
 
     unset = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
-    with dask.config.set(unset):
+    with dask.config.set({**unset, **QUIET_DASK}):
         cluster = LocalCluster(
             n_workers=workers,
             threads_per_worker=1,

@@ -9,8 +9,8 @@ the newest `Frame` (image, capture time in the robot's clock, number) or None, a
 
 - a live camera (index or /dev/video*) is read by a background thread (`FrameGrabber`);
 - the simulated camera takes its pictures at robot-time instants (`rate_hz`), from a snapshot
-  of the world at that instant, rendered on a worker thread and delivered `latency_s` of robot
-  time later (`ScheduledCapture`): deterministic on the simulator, like a camera with a lag;
+  of the world at that instant, delivered `latency_s` of robot time later and drawn only if
+  delivered (`ScheduledCapture`): deterministic on the simulator, like a camera with a lag;
 - files and image folders are decoded when asked (`PolledFrames`; no camera to wait for).
 """
 
@@ -251,16 +251,20 @@ class FrameGrabber:
 
 class ScheduledCapture:
     """A simulated camera in the robot's clock: a picture every 1/rate_hz s of robot time,
-    taken from `snapshot()` (the world at that instant), rendered by `render(snapshot)` on a
-    worker thread and delivered `latency_s` after it was taken.
+    taken from `snapshot()` (the world at that instant) and delivered `latency_s` after it was
+    taken, rendered by `render(snapshot)` (a pure function of the snapshot).
 
     `poll()` (a tick hook, before every tick) takes the pictures that are due while someone is
     looking (a `latest()` call within the last `IDLE_S` of robot time), so a run that does not
-    use the camera pays nothing for it. `latest()`
-    returns the newest delivered one and never waits for the worker: a picture still being
-    rendered when it is due is rendered again from its snapshot (render is a pure function of
-    it), so what a run sees depends only on robot time. `late` counts those; with a latency of
-    a few ticks it stays 0 or near it, with no latency every picture is late.
+    use the camera pays nothing for it. A picture is rendered only if it is delivered: a node
+    that looks once (detect) sees one of the thirty pictures a second, and the others are never
+    drawn. For a consumer that looks every frame period or more often (a tracker), each picture
+    is rendered ahead on a worker thread, so its tick does not wait for the drawing.
+
+    `latest()` returns the newest delivered picture; what a run sees depends only on robot
+    time, never on how fast the worker was. A due picture the worker has not begun is drawn in
+    the tick instead, and one it is drawing is waited for (never drawn twice); `late` counts the
+    pictures drawn in the tick, `taken` the pictures taken, `rendered` those drawn.
     `longest_latest_s` is the longest a call to latest() took (wall clock, s).
     """
 
@@ -290,10 +294,14 @@ class ScheduledCapture:
         self.late = 0
         self.longest_latest_s = 0.0
         self._next_s: float | None = None
-        self._pending: deque[tuple[float, int, Any, Future]] = deque()
+        # (taken at s, number, scene, the worker's render or None)
+        self._pending: deque[tuple[float, int, Any, Future | None]] = deque()
         self._delivered: Frame | None = None
+        self._looked_s = -math.inf
+        self._last_taken_s = -math.inf
+        self._streak = 0
         self._wanted_until_s = -math.inf
-        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="arborist-sim-camera")
+        self._worker: ThreadPoolExecutor | None = None
 
     def poll(self) -> None:
         now = float(self.clock())
@@ -310,25 +318,34 @@ class ScheduledCapture:
             self._next_s = now + self.period_s
         self.taken += 1
         scene = self.snapshot()
-        self._pending.append((now, self.taken, scene, self._worker.submit(self.render, scene)))
+        # A consumer that looked since each of the last two pictures looks at every one.
+        self._streak = self._streak + 1 if self._looked_s > self._last_taken_s else 0
+        self._last_taken_s = now
+        job = self._draw_ahead(scene) if self._streak >= 2 else None
+        self._pending.append((now, self.taken, scene, job))
         while len(self._pending) > self.MAX_PENDING:
-            self._pending.popleft()[3].cancel()
+            _cancel(self._pending.popleft()[3])
+
+    def _draw_ahead(self, scene: Any) -> Future:
+        if self._worker is None:
+            self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="arborist-camera")
+        return self._worker.submit(self.render, scene)
 
     def latest(self) -> Frame | None:
         started = time.perf_counter()
         now = float(self.clock())
+        self._looked_s = now
         self._wanted_until_s = now + max(self.IDLE_S, 2 * (self.latency_s + self.period_s))
         due = None
         while self._pending and self._pending[0][0] + self.latency_s <= now + 1e-9:
             if due is not None:
-                due[3].cancel()
+                _cancel(due[3])
             due = self._pending.popleft()
         if due is not None:
             taken_s, number, scene, job = due
-            if job.done() and not job.cancelled():
+            if job is not None and not job.cancel():  # drawn or being drawn: take it
                 image = job.result()
             else:
-                job.cancel()
                 self.late += 1
                 image = self.render(scene)
             self._delivered = Frame(image, taken_s, number)
@@ -337,9 +354,15 @@ class ScheduledCapture:
 
     def close(self) -> None:
         for entry in self._pending:
-            entry[3].cancel()
+            _cancel(entry[3])
         self._pending.clear()
-        self._worker.shutdown(wait=True, cancel_futures=True)
+        if self._worker is not None:
+            self._worker.shutdown(wait=True, cancel_futures=True)
+
+
+def _cancel(job: Future | None) -> None:
+    if job is not None:
+        job.cancel()
 
 
 def open_frames(
