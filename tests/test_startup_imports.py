@@ -40,3 +40,34 @@ def test_commands_import_only_what_they_use(args, forbidden):
     )
     heavy = [line for line in done.stdout.splitlines() if line.startswith("HEAVY:")]
     assert heavy == ["HEAVY: "], done.stdout + done.stderr
+
+
+def _subcommands(parser) -> dict:
+    """Every (sub)command's parser by its words: {("calibrate", "arm"): parser, ...}."""
+    import argparse
+
+    found = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                found[(name,)] = sub
+                found.update({(name, *k): p for k, p in _subcommands(sub).items()})
+    return found
+
+
+def test_a_parser_built_for_one_command_helps_and_parses_as_the_whole_one():
+    # `arborist validate` builds only its own module's options; what a user sees must not
+    # depend on that: the command list, each command's help, the parsed values, the errors.
+    from arborist.cli import build_parser
+
+    whole = build_parser()
+    commands = _subcommands(whole)
+    assert ("validate",) in commands and ("calibrate", "arm") in commands
+    for words, sub in commands.items():
+        built = build_parser([*words, "--help"])
+        assert built.format_help() == whole.format_help()
+        assert _subcommands(built)[words].format_help() == sub.format_help(), words
+    line = ["run", "missions/sort.yaml", "--seed", "3", "--no-hold"]
+    assert vars(build_parser(line).parse_args(line)) == vars(whole.parse_args(line))
+    with pytest.raises(SystemExit):
+        build_parser(["valdate", "x"]).parse_args(["valdate", "x"])

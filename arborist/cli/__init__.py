@@ -65,17 +65,64 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser, with every subcommand registered."""
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser, every subcommand registered.
+
+    Given the command line (`argv`; None: build it whole), only the module of the command it
+    names registers its options; the other modules' commands are there by name and help alone
+    (all that the list of commands and argparse's check of the name read). Building every
+    option of every command is most of what `arborist validate` spends in argparse (~10 ms).
+    """
     parser = _Parser(
         prog="arborist",
         description="Behaviour-tree missions for a robot-arm work cell (RBE 3001 arm).",
     )
     parser.add_argument("--version", action="version", version=f"arborist {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMAND_MODULES:
-        importlib.import_module(f"arborist.cli.{name}").register(subparsers)
+    modules = [importlib.import_module(f"arborist.cli.{name}") for name in COMMAND_MODULES]
+    chosen = None if argv is None else _command_of(argv)
+    for module in modules:
+        outline = _CommandList()
+        if chosen is not None:
+            module.register(outline)
+        if chosen is None or chosen in outline.names:
+            module.register(subparsers)
+        else:
+            for name, options in outline.commands:
+                subparsers.add_parser(name, **options)
     return parser
+
+
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The command the command line names (its first word that is not an option), or None."""
+    return next((word for word in argv if not word.startswith("-")), None)
+
+
+class _Ignored:
+    """Stands in for a parser, group or action while a module's commands are only listed."""
+
+    def __getattr__(self, name: str) -> _Ignored:
+        return self
+
+    def __call__(self, *args: object, **kwargs: object) -> _Ignored:
+        return self
+
+
+class _CommandList:
+    """Takes a module's `register()` to learn its commands' names and help, building nothing."""
+
+    def __init__(self) -> None:
+        self.commands: list[tuple[str, dict]] = []
+
+    @property
+    def names(self) -> set[str]:
+        return {name for name, options in self.commands} | {
+            alias for _, options in self.commands for alias in options.get("aliases", ())
+        }
+
+    def add_parser(self, name: str, **options: object) -> _Ignored:
+        self.commands.append((name, options))
+        return _Ignored()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -84,8 +131,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     with signals.handled():
         try:
-            parser = build_parser()
-            args = parser.parse_args(argv)
+            words = sys.argv[1:] if argv is None else list(argv)
+            args = build_parser(words).parse_args(words)
             return int(args.handler(args))
         except BaseException as error:
             return _exit_status(error)

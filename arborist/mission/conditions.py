@@ -27,24 +27,21 @@ from __future__ import annotations
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import py_trees
 from py_trees.common import Access, Status
 
 from arborist.behaviours.failures import CONDITION, next_stamp
 from arborist.behaviours.params import KEY_PATTERN
-from arborist.mission.errors import ErrorCollector
-from arborist.mission.expressions import (
-    ANY,
-    BOOL,
-    EvaluationError,
-    Expression,
-    ExpressionError,
-    infer,
-    parse,
-)
+from arborist.mission.errors import ErrorCollector, EvaluationError, ExpressionError
 from arborist.yamlsource import Locations, Mark, Path_
+
+if TYPE_CHECKING:
+    from arborist.mission.expressions import Expression
+
+# arborist.mission.expressions (its parser and a dozen node classes) is imported where an
+# expression is met: a mission without conditions does not pay for it at start-up.
 
 PRE_KEYS = ("failure_if", "success_if", "skip_if", "while")
 POST_KEYS = ("on_success", "on_failure", "on_halted")
@@ -77,31 +74,13 @@ class Conditions:
     def renamed(self, rename: Callable[[str], str]) -> Conditions:
         """The same conditions with every blackboard key passed through `rename` (scopes)."""
         return Conditions(
-            {k: _rename(e, rename) for k, e in self.checks.items()},
+            {k: e.renamed(rename) for k, e in self.checks.items()},
             {
-                k: {rename(key): _rename(e, rename) for key, e in assigns.items()}
+                k: {rename(key): e.renamed(rename) for key, e in assigns.items()}
                 for k, assigns in self.posts.items()
             },
             dict(self.marks),
         )
-
-
-def _rename(expression: Expression, rename: Callable[[str], str]) -> Expression:
-    return _Renamed(expression, rename)
-
-
-class _Renamed(Expression):
-    """An expression whose blackboard keys live under other names (a subtree's scope)."""
-
-    def __init__(self, inner: Expression, rename: Callable[[str], str]):
-        object.__setattr__(self, "text", inner.text)
-        object.__setattr__(self, "tree", inner.tree)
-        object.__setattr__(self, "keys", frozenset(rename(k) for k in inner.keys))
-        object.__setattr__(self, "_inner", inner)
-        object.__setattr__(self, "_map", rename)
-
-    def evaluate(self, lookup: Callable[[str], Any]) -> Any:
-        return self._inner.evaluate(lambda key: lookup(self._map(key)))
 
 
 # ----------------------------------------------------------------------------- parsing
@@ -182,6 +161,8 @@ def take_conditions(
 
 
 def _parse_one(text: Any, mark: Mark, what: str, errors: ErrorCollector) -> Expression | None:
+    from arborist.mission.expressions import parse
+
     try:
         return parse(text)
     except ExpressionError as error:
@@ -194,6 +175,10 @@ def check_conditions(
 ) -> None:
     """Type-check the pre-conditions (phase "before") or the post-actions ("after") against
     the types of the keys they read (`types_of(name)`); a condition must be true or false."""
+    if not conditions:
+        return
+    from arborist.mission.expressions import ANY, BOOL, infer
+
     if phase == "before":
         for key, expression in conditions.checks.items():
             mark = conditions.marks[(key,)]

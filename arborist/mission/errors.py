@@ -27,6 +27,19 @@ class Issue:
         return f"{self.file}:{self.line}:{self.column}: {self.message}"
 
 
+class ExpressionError(ValueError):
+    """A bad expression: `offset` is the 0-based character where the problem starts."""
+
+    def __init__(self, message: str, offset: int = 0):
+        super().__init__(message)
+        self.message = message
+        self.offset = offset
+
+
+class EvaluationError(ValueError):
+    """An expression that cannot be computed on the present blackboard (names the problem)."""
+
+
 class InvalidMissionError(ValueError):
     """A mission failed validation; `issues` lists every problem found."""
 

@@ -27,38 +27,26 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from arborist.mission.errors import EvaluationError, ExpressionError
+from arborist.mission.flowtypes import (
+    ANY,
+    BOOL,
+    DICT,
+    FLOAT,
+    INT,
+    LIST,
+    NUMBERS,
+    STR,
+    type_of_value,
+)
+
 MAX_LENGTH = 500
 MAX_DEPTH = 32
 MAX_TEXT = 10_000
 """Longest text an expression may build (by +), characters."""
 
-# Types, as the checker names them.
-BOOL, INT, FLOAT, STR, LIST, DICT, NULL, ANY = (
-    "bool",
-    "int",
-    "float",
-    "str",
-    "list",
-    "dict",
-    "null",
-    "any",
-)
-NUMBERS = (INT, FLOAT)
 _CONSTANT_NAMES = {"true": True, "false": False, "null": None, "True": True, "False": False,
                    "None": None}  # fmt: skip
-
-
-class ExpressionError(ValueError):
-    """A bad expression: `offset` is the 0-based character where the problem starts."""
-
-    def __init__(self, message: str, offset: int = 0):
-        super().__init__(message)
-        self.message = message
-        self.offset = offset
-
-
-class EvaluationError(ValueError):
-    """An expression that cannot be computed on the present blackboard (names the problem)."""
 
 
 # ----------------------------------------------------------------------------- the tree
@@ -166,6 +154,24 @@ class Expression:
 
     def __str__(self) -> str:
         return self.text
+
+    def renamed(self, rename: Callable[[str], str]) -> Expression:
+        """The same expression reading every blackboard key under `rename(key)` (a scope)."""
+        return _Renamed(self, rename)
+
+
+class _Renamed(Expression):
+    """An expression whose blackboard keys live under other names (a subtree's scope)."""
+
+    def __init__(self, inner: Expression, rename: Callable[[str], str]):
+        object.__setattr__(self, "text", inner.text)
+        object.__setattr__(self, "tree", inner.tree)
+        object.__setattr__(self, "keys", frozenset(rename(k) for k in inner.keys))
+        object.__setattr__(self, "_inner", inner)
+        object.__setattr__(self, "_map", rename)
+
+    def evaluate(self, lookup: Callable[[str], Any]) -> Any:
+        return self._inner.evaluate(lambda key: lookup(self._map(key)))
 
 
 def parse(text: Any) -> Expression:
@@ -385,25 +391,6 @@ def _show(value: Any) -> str:
 
 
 # ----------------------------------------------------------------------------- type checking
-def type_of_value(value: Any) -> str:
-    """The checker's type of a Python value (the mission's initial blackboard values)."""
-    if value is None:
-        return NULL
-    for kind, name in _VALUE_TYPES:  # bool before int: a boolean is not a number here
-        if isinstance(value, kind):
-            return name
-    return ANY
-
-
-_VALUE_TYPES = ((bool, BOOL), (int, INT), (float, FLOAT), (str, STR), (list, LIST), (dict, DICT))
-
-
-def type_of_kind(kind: Any) -> str:
-    """The checker's type of a declared port kind (bool, int, float, str, list[...], dict)."""
-    import typing
-
-    origin = typing.get_origin(kind) or kind
-    return {bool: BOOL, int: INT, float: FLOAT, str: STR, list: LIST, dict: DICT}.get(origin, ANY)
 
 
 def _fits(actual: str, wanted: tuple[str, ...]) -> bool:

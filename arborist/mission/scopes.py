@@ -22,7 +22,7 @@ from typing import Any
 
 from arborist.behaviours.params import KEY_PATTERN
 from arborist.mission.errors import ErrorCollector, suggest
-from arborist.mission.expressions import ANY, type_of_kind, type_of_value
+from arborist.mission.flowtypes import ANY, type_of_kind, type_of_value
 from arborist.mission.types import NodeSpec
 from arborist.yamlsource import Locations, Mark, Path_
 
