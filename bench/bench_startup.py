@@ -4,7 +4,12 @@
 
 Each round runs every command once, in turn (interleaved, so load on this shared machine hits
 them alike); the figure is the median wall time over the rounds, with the ratio to the bare
-interpreter. Targets: `arborist --help` <= 0.15 s, `arborist validate missions/sort.yaml` <= 0.25 s.
+interpreter. Targets: `arborist --help` <= 0.15 s, `arborist validate missions/sort.yaml` <= 0.25 s,
+set where a bare interpreter started in 0.023 s; here it takes 0.036-0.070 s from run to run (its
+site packages' .pth files alone import certifi and the editable-install finder), so each target is
+also judged as that ratio to the bare interpreter of the same run. Beside them, the interpreter
+importing only numpy, py_trees and PyYAML, the libraries validation needs (the world check
+computes with numpy; plugin nodes are py_trees behaviours): the floor under `validate`.
 Bytecode caches are on, as in a normal install: this machine's environment sets
 PYTHONDONTWRITEBYTECODE, which would add the compiling of every module (~0.07 s) to each run, so
 the children run without it after one warm-up run that writes the caches.
@@ -30,6 +35,8 @@ from pathlib import Path
 from arborist import yamlsource
 
 ROOT = Path(__file__).resolve().parents[1]
+ISSUE_BARE_S = 0.023
+"""`python -c pass` on the machine where the targets were set (issue #14): 0.25 s was 10.9x it."""
 HEAVY = ("numpy", "cv2", "scipy", "scipy.optimize", "py_trees", "meshcat", "matplotlib", "yaml")
 
 
@@ -78,6 +85,11 @@ def main() -> None:
     arborist = arborist_command()
     commands = {
         "python -c pass": ([sys.executable, "-c", "pass"], None, None),
+        "python -c 'import numpy, py_trees, yaml'": (
+            [sys.executable, "-c", "import numpy, py_trees, yaml"],
+            None,
+            None,
+        ),
         "arborist --help": ([*arborist, "--help"], 0.15, ["--help"]),
         "arborist validate missions/sort.yaml": (
             [*arborist, "validate", "missions/sort.yaml"],
@@ -99,11 +111,17 @@ def main() -> None:
     )
     for name, (_, target, importtime_args) in commands.items():
         median = statistics.median(samples[name])
-        line = f"  {name:<38} {median:6.3f} s  {median / bare:5.1f}x bare python"
+        line = f"  {name:<42} {median:6.3f} s  {median / bare:5.1f}x bare python"
         if target is not None:
             verdict = "meets" if median <= target else "MISSES"
-            line += f"   target <= {target:.2f} s: {verdict}"
+            scaled = target / ISSUE_BARE_S
+            line += (
+                f"   target <= {target:.2f} s: {verdict}; as a ratio, <= {scaled:.1f}x bare: "
+                f"{'meets' if median / bare <= scaled else 'MISSES'}"
+            )
         print(line)
+        if name.startswith("python -c 'import"):
+            print("    (the libraries validate cannot do without: its floor on this machine)")
         if importtime_args is not None:
             print(f"    heavy imports: {', '.join(heavy_imports(importtime_args)) or 'none'}")
     yaml_figures(args.short)
