@@ -53,6 +53,7 @@ def patch_entry_points(monkeypatch, extra: list[importlib.metadata.EntryPoint] =
         return real(**kwargs)
 
     monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
+    monkeypatch.setenv("ARBORIST_PLUGIN_CACHE", "off")  # read them, not last start's list
     from arborist.mission import registry
 
     monkeypatch.setattr(registry, "_DEFAULT", None)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib
-import importlib.metadata
 import importlib.util
 import inspect
 import re
@@ -267,12 +266,20 @@ class Registry:
             ):
                 self.register_node(value, plugin)
 
-    def load_entry_points(self, group: str = ENTRY_POINT_GROUP) -> None:
-        """Register every entry point of the group; failures go to `problems`, named."""
-        for entry_point in importlib.metadata.entry_points(group=group):
-            plugin = f"{entry_point.name} ({entry_point.value})"
+    def load_entry_points(self, group: str = ENTRY_POINT_GROUP, *, cached: bool = False) -> None:
+        """Register every entry point of the group; failures go to `problems`, named.
+
+        cached: take the list of entry points from the cache of the last start when nothing
+        was installed or removed since (arborist.mission.plugin_index), instead of reading
+        every installed distribution.
+        """
+        from arborist.mission import plugin_index
+
+        found = plugin_index.entry_points(group) if cached else plugin_index.scan(group)
+        for name, value in found:
+            plugin = f"{name} ({value})"
             try:
-                self.register(entry_point.load(), plugin)
+                self.register(plugin_index.load(value), plugin)
             except PluginError as error:
                 self.problems.append(str(error))
             except BaseException as error:  # a third-party import failure must not stop arborist
@@ -373,6 +380,6 @@ def default_registry(refresh: bool = False) -> Registry:
     global _DEFAULT
     if _DEFAULT is None or refresh:
         registry = builtin_registry()
-        registry.load_entry_points()
+        registry.load_entry_points(cached=True)
         _DEFAULT = registry
     return _DEFAULT.copy()

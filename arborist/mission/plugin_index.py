@@ -1,0 +1,96 @@
+"""The installed `arborist.plugins` entry points, remembered between runs.
+
+Finding them means importing importlib.metadata (and the e-mail parser it reads metadata with)
+and reading the entry_points.txt of every installed distribution: about 15 ms of every start-up
+with 160 packages installed, 6 % of `arborist validate`. So the list found is kept in the user's
+cache folder under a key made of the interpreter, `sys.path` and the modification time of each
+of its folders (installing, upgrading or removing a package there adds or removes a
+`*.dist-info` folder, which changes its folder's time), as stevedore does for OpenStack. On
+any doubt (no cache yet, another key, an unreadable or foreign file) the distributions are read
+again and the cache rewritten; a cache that cannot be written is not an error.
+`ARBORIST_PLUGIN_CACHE=off` turns it off (the distributions are read on every start).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+CACHE_ENV = "ARBORIST_PLUGIN_CACHE"
+FORMAT = 1
+
+
+def cache_folder() -> Path:
+    """$XDG_CACHE_HOME/arborist, else ~/.cache/arborist."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "arborist"
+
+
+def installed_key() -> str:
+    """A digest of what decides which distributions are installed: the interpreter, sys.path
+    and each of its entries' modification time (ns; -1 where it cannot be read)."""
+    parts: list[Any] = [FORMAT, sys.executable, sys.prefix, sys.version]
+    for entry in sys.path:
+        try:
+            parts.append((entry, os.stat(entry or ".").st_mtime_ns))
+        except (OSError, ValueError):
+            parts.append((entry, -1))
+    return hashlib.sha256(json.dumps(parts).encode("utf-8", "surrogatepass")).hexdigest()
+
+
+def scan(group: str) -> list[tuple[str, str]]:
+    """(name, value) of the group's entry points, as importlib.metadata finds them now."""
+    import importlib.metadata
+
+    return [(ep.name, ep.value) for ep in importlib.metadata.entry_points(group=group)]
+
+
+def entry_points(group: str) -> list[tuple[str, str]]:
+    """(name, value) of the group's installed entry points: from the cache when its key is
+    today's, else read from the distributions (and the cache rewritten)."""
+    if os.environ.get(CACHE_ENV, "").strip().lower() in ("off", "0", "no", "false"):
+        return scan(group)
+    key = installed_key()
+    path = cache_folder() / f"entry-points-{group}.json"
+    try:
+        cached = json.loads(path.read_text(encoding="utf-8"))
+        if cached.get("key") == key:
+            found = cached["entry_points"]
+            if all(isinstance(p, list) and len(p) == 2 and all(isinstance(s, str) for s in p)
+                   for p in found):  # fmt: skip
+                return [(name, value) for name, value in found]
+    except (OSError, ValueError, TypeError, KeyError, AttributeError):
+        pass  # no cache yet, or not one of ours: read the distributions
+    found = scan(group)
+    _write(path, {"key": key, "entry_points": found})
+    return found
+
+
+def _write(path: Path, data: dict[str, Any]) -> None:
+    """Write the cache file whole (a temporary file renamed), or not at all."""
+    temporary = path.with_name(f".{path.name}.{os.getpid()}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary.write_text(json.dumps(data), encoding="utf-8")
+        os.replace(temporary, path)
+    except OSError:
+        try:
+            temporary.unlink(missing_ok=True)
+        except OSError:
+            pass
+
+
+def load(value: str) -> Any:
+    """The object an entry point's value names: 'package.module' or 'package.module:attr.sub'
+    (an '[extras]' part is ignored, as importlib.metadata's EntryPoint.load does)."""
+    target = value.split("[", 1)[0].strip()
+    module_name, _, attributes = target.partition(":")
+    module = importlib.import_module(module_name.strip())
+    names = [name for name in attributes.strip().split(".") if name]
+    return functools.reduce(getattr, names, module)
