@@ -242,9 +242,10 @@ def load_yaml(path: str | Path) -> tuple[Any, Locations]:
     """Read and parse a YAML file; errors name the file.
 
     A file read again unchanged (same size, inode and modification time) in the same process
-    is not parsed again (by the same parser): the robot description, say, is read by the
-    mission loader, the world check and the kinematics. Each call gets its own copy of the
-    values and marks, so a caller may change what it got.
+    is not parsed again by the same parser if it is small (at most 256 KiB; 64 files are
+    kept): the robot description, say, is read by the mission loader, the world check and the
+    kinematics. Each call gets its own copy of the values and marks, so a caller may change
+    what it got.
     """
     path = Path(path)
     try:
@@ -255,7 +256,7 @@ def load_yaml(path: str | Path) -> tuple[Any, Locations]:
     cached = _PARSED.get(key) if key else None
     if cached is None:
         cached = parse_yaml(read_source(path), str(path))
-        if key is not None and stat.S_ISREG(info.st_mode):
+        if key is not None and stat.S_ISREG(info.st_mode) and info.st_size <= _CACHED_BYTES:
             if len(_PARSED) >= _PARSED_FILES:
                 del _PARSED[next(iter(_PARSED))]
             _PARSED[key] = cached
@@ -266,6 +267,8 @@ def load_yaml(path: str | Path) -> tuple[Any, Locations]:
 #: How many parsed files load_yaml keeps (the oldest goes first): a mission, its includes, the
 #: robot, world and camera files are a dozen.
 _PARSED_FILES = 64
+#: The largest file kept parsed (bytes): hand-written ones are a few kB; a big file is re-read.
+_CACHED_BYTES = 256 * 1024
 _PARSED: dict[tuple[Any, ...], tuple[Any, Locations]] = {}
 """(path as given, inode, size, mtime in ns, the parser) -> (data, locations)."""
 

@@ -255,6 +255,11 @@ def report(runs, cases: int, rounds: int, startup, memory) -> None:
         f"(rounds: {_rounds(own, '+.1%')})"
     )
     cpu_one = median([t.cpu_s for t in runs["1 worker"]])
+    cpu_two = median([t.cpu_s + t.here_s for t in runs["2 workers"]])
+    print(
+        f"  from CPU time alone (two whole cores, nothing else running): "
+        f"{2 * cpu_one / cpu_two:.2f}x (2 x a case's CPU on 1 worker / on 2, client included)"
+    )
     cpu_bare = median([t.cpu_s for t in runs["bare"]])
     client = median([t.here_s for t in runs["1 worker"]])
     print(

@@ -258,13 +258,15 @@ class ScheduledCapture:
     looking (a `latest()` call within the last `IDLE_S` of robot time), so a run that does not
     use the camera pays nothing for it. A picture is rendered only if it is delivered: a node
     that looks once (detect) sees one of the thirty pictures a second, and the others are never
-    drawn. For a consumer that looks every frame period or more often (a tracker), each picture
-    is rendered ahead on a worker thread, so its tick does not wait for the drawing.
+    drawn. For a consumer that looked since each of the last two pictures (a tracker, looking
+    every tick), each picture is rendered ahead on a worker thread, so its tick does not wait
+    for the drawing.
 
     `latest()` returns the newest delivered picture; what a run sees depends only on robot
     time, never on how fast the worker was. A due picture the worker has not begun is drawn in
     the tick instead, and one it is drawing is waited for (never drawn twice); `late` counts the
-    pictures drawn in the tick, `taken` the pictures taken, `rendered` those drawn.
+    pictures drawn in the tick (all of them for a consumer that looks now and then), `taken`
+    the pictures taken.
     `longest_latest_s` is the longest a call to latest() took (wall clock, s).
     """
 
