@@ -3,7 +3,8 @@ against a bare `MissionRun` loop in one process.
 
 Each round runs the same cases (missions/sort.yaml on the simulator, seeds 0..N-1, the default
 world) four ways, interleaved: bare (the validated mission loaded once, then MissionRun start /
-loop / finish per case, nothing else, with no cluster alive), the campaign in this process
+loop / finish per case on a freshly powered simulated arm, as a campaign's cases run, nothing
+else, with no cluster alive), the campaign in this process
 (workers=0: the campaign's own work per case, fault draw, referee and store, without Dask),
 a campaign on a 1-worker cluster and one on a 2-worker cluster (run_campaign against the
 cluster's scheduler; every run into a fresh store, so every case runs). Each cluster is
@@ -84,13 +85,16 @@ def steal_share():
 
 
 def bare(mission, seeds: range) -> Timing:
-    """The cases as plain MissionRun runs in this process."""
+    """The cases as plain MissionRun runs in this process, each on a freshly powered simulated
+    arm as a campaign's cases are (no flash saved by an earlier run: homed at set-up)."""
     from arborist.mission import MissionRun
 
     steal = steal_share()
     start, cpu, done = time.perf_counter(), time.process_time(), []
     for seed in seeds:
-        run = MissionRun(mission, device="sim", seed=seed)
+        run = MissionRun(
+            mission, device="sim", seed=seed, device_options={"persist": False}, echo_warnings=False
+        )
         run.start()
         outcome, reason = run.loop()
         run.finish(outcome, reason)
