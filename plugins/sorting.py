@@ -108,10 +108,15 @@ def _world_bins(scope: Scope) -> tuple[list[str], str] | None:
     path = Path(world).expanduser()
     path = path if path.is_absolute() else scope.base_dir / path
     try:
-        loaded, _ = load_cell_world(path)
+        loaded, _ = load_cell_world(path, reachable=_anywhere)  # the bins; the world check IKs
     except (WorldError, OSError):
         return None  # the world section reports it
     return [b.name for b in loaded.bins], f"world '{loaded.name}' ({path.name})"
+
+
+def _anywhere(point_m: Any) -> bool:
+    """Every grasp point counts as reachable: the world section checks them with the arm."""
+    return True
 
 
 def _finite(value: int | float) -> bool:

@@ -28,6 +28,7 @@ import numpy as np
 
 from arborist.world.loader import parse_world
 from arborist.world.model import Bin, World, WorldError, WorldObject
+from arborist.world.placement import Reachable
 from arborist.yamlsource import Locations, YamlSyntaxError, load_yaml
 
 __all__ = ["FAULT_KINDS", "Cell", "CellEvent", "Fault", "load_cell_world", "parse_faults"]
@@ -140,11 +141,14 @@ def parse_faults(data: Any, locations: Locations, world: World) -> list[Fault]:
     return faults
 
 
-def load_cell_world(path: str | Path, *, seed: int | None = None) -> tuple[World, list[Fault]]:
+def load_cell_world(
+    path: str | Path, *, seed: int | None = None, reachable: Reachable | None = None
+) -> tuple[World, list[Fault]]:
     """A world file with an optional `faults:` list: the World and its scripted faults.
 
     Plain world files load as with `arborist.world.load_world`; `seed` overrides the placement
-    seed. Errors are WorldError naming file:line:col.
+    seed; `reachable` replaces the arm's IK as the test of a grasp point (a check that wants
+    only the bins passes one that takes every point). Errors are WorldError naming file:line:col.
     """
     try:
         data, locations = load_yaml(path)
@@ -155,7 +159,7 @@ def load_cell_world(path: str | Path, *, seed: int | None = None) -> tuple[World
     data = dict(data)
     faults_data = data.pop("faults", None)
     try:
-        world = parse_world(data, locations, seed=seed)
+        world = parse_world(data, locations, seed=seed, reachable=reachable)
     except WorldError as error:
         if str(error).startswith(str(path)):
             raise
