@@ -105,9 +105,9 @@ def bare(mission, seeds: range) -> Timing:
     return Timing(wall, time.process_time() - cpu, 0.0, done, steal())
 
 
-def campaign(spec, **where) -> tuple[Timing, float]:
-    """The campaign's cases (a fresh store: all run) in this process or on a scheduler;
-    (its Timing with the CPU here, the CPU time of this process)."""
+def campaign(spec, **where) -> Timing:
+    """The campaign's cases (a fresh store: all run) in this process or on a scheduler; both
+    CPU figures are this process's (a cluster's caller puts its workers' in cpu_s)."""
     from arborist.campaign import run_campaign
 
     steal = steal_share()
@@ -120,7 +120,7 @@ def campaign(spec, **where) -> tuple[Timing, float]:
     here = time.process_time() - cpu
     if result.ran != len(spec.seeds):
         sys.exit(f"expected {len(spec.seeds)} cases to run, {result.ran} did")
-    return Timing(result.wall_s, here, here, done, steal()), here
+    return Timing(result.wall_s, here, here, done, steal())
 
 
 def _rss_mb() -> float:
@@ -160,7 +160,7 @@ class Cluster:
     def campaign(self, spec) -> Timing:
         """The campaign's cases on this cluster; cpu_s is the workers' CPU time."""
         workers_cpu = sum(self.client.run(_cpu_s).values())
-        timing, _ = campaign(spec, scheduler=self.cluster.scheduler_address)
+        timing = campaign(spec, scheduler=self.cluster.scheduler_address)
         timing.cpu_s = sum(self.client.run(_cpu_s).values()) - workers_cpu
         return timing
 
@@ -201,8 +201,8 @@ def main() -> None:
             if name == "bare":
                 timing = bare(mission, seeds)
             elif name == "in process":
-                timing, _ = campaign(spec, workers=0)
-                timing.here_s = 0.0
+                timing = campaign(spec, workers=0)
+                timing.here_s = 0.0  # no client: all of it is the runs' CPU
             else:
                 n = WORKERS[name]
                 cluster = Cluster(n, world)

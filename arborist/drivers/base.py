@@ -368,11 +368,11 @@ class Robot(ABC):
         naming the joint, the value and the bound (nothing is sent)."""
         velocity = joint_vector(qd, "qd")
         # A planner at the speed limit lands on it give or take rounding: that is within bound.
-        values = velocity.tolist()
-        if all(abs(v) <= bound for v, bound in zip(values, self._qd_bounds, strict=True)):
+        bounds = zip(velocity.tolist(), self._qd_bounds, strict=True)
+        outside = [not abs(value) <= bound for value, bound in bounds]  # NaN is outside
+        if not any(outside):
             return np.clip(velocity, -self._qd_limit, self._qd_limit)
-        inside = np.abs(velocity) <= self._qd_limit * (1.0 + 1e-6)
-        j = int(np.flatnonzero(~inside)[0])
+        j = outside.index(True)
         raise FeedForwardError(
             self.description.joints[j].name, j, float(velocity[j]), float(self._qd_limit[j])
         )

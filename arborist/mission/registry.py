@@ -85,7 +85,7 @@ def _internal_names() -> dict[str, str]:
     a plugin that defines one of them (e.g. its own `_release_resources`) breaks the base."""
     names: dict[str, str] = {}
     for base in Node.__mro__:
-        if base.__module__.startswith(("arborist.", "behaviours.")):
+        if base.__module__.startswith("arborist."):
             for name, value in vars(base).items():
                 if name.startswith("_") and not name.startswith("__") and callable(value):
                     names.setdefault(name, base.__name__)
@@ -97,7 +97,7 @@ def _shadowing_problem(cls: type) -> str | None:
     for klass in cls.__mro__:
         if klass is Node or not (isinstance(klass, type) and issubclass(klass, Node)):
             continue
-        if klass.__module__.startswith(("arborist.behaviours", "behaviours.")):
+        if klass.__module__.startswith("arborist.behaviours."):
             continue  # the base classes themselves
         for name in vars(klass):
             if name in internal:

@@ -1,6 +1,6 @@
 """Reading a run's MCAP recording back: every channel as arrays or lists, in time order.
 
-    log = load_run("runs/sort-sim-0")          # or the .json report or the .mcap file itself
+    log = load_run("runs/sort-sim-0")       # or the .json report or the .mcap file itself
     log.telemetry.q_rad                     # (n, 3) rad, as arborist.drivers.Telemetry
     log.tree_events                         # TreeEvent(tick, t_s, node, status), in order
     log.report["outcome"]
