@@ -86,3 +86,12 @@ def test_an_entry_point_value_names_a_module_or_an_attribute_in_it():
     assert plugin_index.load("os:path.join [extra]") is os.path.join
     with pytest.raises(ModuleNotFoundError):
         plugin_index.load("no_such_module_here:thing")
+
+
+def test_a_fifo_or_a_folder_where_the_cache_file_should_be_is_read_past_not_waited_on(cache):
+    cache.parent.mkdir(parents=True)
+    os.mkfifo(cache)  # nobody will ever write to it: reading it would wait for ever
+    assert plugin_index.entry_points(ENTRY_POINT_GROUP) == plugin_index.scan(ENTRY_POINT_GROUP)
+    cache.unlink()
+    cache.mkdir()
+    assert plugin_index.entry_points(ENTRY_POINT_GROUP) == plugin_index.scan(ENTRY_POINT_GROUP)

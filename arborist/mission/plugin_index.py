@@ -22,8 +22,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from arborist.yamlsource import read_source
+
 CACHE_ENV = "ARBORIST_PLUGIN_CACHE"
 FORMAT = 1
+MAX_CACHE_BYTES = 1 << 20
+"""A cache file larger than this (bytes) is not ours: the distributions are read instead."""
 
 
 def cache_folder() -> Path:
@@ -59,7 +63,8 @@ def entry_points(group: str) -> list[tuple[str, str]]:
     key = installed_key()
     path = cache_folder() / f"entry-points-{group}.json"
     try:
-        cached = json.loads(path.read_text(encoding="utf-8"))
+        # read_source: a FIFO or device there is refused, not waited on; the size is capped
+        cached = json.loads(read_source(path, max_bytes=MAX_CACHE_BYTES))
         if cached.get("key") == key:
             found = cached["entry_points"]
             if all(isinstance(p, list) and len(p) == 2 and all(isinstance(s, str) for s in p)
