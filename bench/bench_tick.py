@@ -13,9 +13,10 @@ The target applies to the overhead; the whole tick is printed beside it, with it
 p95, so a slow skill shows up as what it is.
 
 The baseline is plain py_trees on the same built tree: ticks alternate between the engine
-(`MissionRun.tick()`) and a bare `for _ in root.tick(): pass` (the world's hooks run untimed
-before it), so both sides meet the same nodes in the same states and the same machine load.
-Its overhead is the bare tick less the node work. Targets: engine overhead <= 50 µs per tick
+(`MissionRun.tick()`) and a bare loop over the world's hooks then `for _ in root.tick(): pass`,
+so both sides meet the same nodes in the same states and the same machine load. Its overhead
+is the bare tick less the node work and the hooks, timed by the same stopwatches (whose own
+cost thus weighs on both sides alike). Targets: engine overhead <= 50 µs per tick
 (mean) and <= 1.3x plain py_trees' (medians). --short: one run, for the suite's smoke run.
 """
 
@@ -86,14 +87,13 @@ def bench(mission_path: Path, runs: int, device: str) -> dict[str, list[float]]:
             while True:
                 nodes.spent_s = hooks.spent_s = 0.0
                 if plain:  # the baseline: py_trees alone on the same tree
-                    for hook in run.context.tick_hooks:
-                        hook()
-                    nodes.spent_s = 0.0
                     start = clock()
+                    for hook in run.context.tick_hooks:  # the world steps, as in run.tick()
+                        hook()
                     for _ in root.tick():
                         pass
                     total = clock() - start
-                    samples["plain"].append(total - nodes.spent_s)
+                    samples["plain"].append(total - nodes.spent_s - hooks.spent_s)
                     status = root.status
                 else:
                     start = clock()

@@ -275,13 +275,20 @@ class Runner:
         tally, slot, failure = self._tally, _SLOT, Status.FAILURE
         observers = self.observers
         visited: list[py_trees.behaviour.Behaviour] = []
-        add = visited.append
-        for node in self.root.tick():
-            status = node.status
-            tally[node][slot[id(status)]] += 1
-            if status is failure and not node.children:
-                self.last_failed_leaf = node
-            add(node)
+        if observers:  # they are told what changed: keep the nodes ticked
+            add = visited.append
+            for node in self.root.tick():
+                status = node.status
+                tally[node][slot[id(status)]] += 1
+                if status is failure and not node.children:
+                    self.last_failed_leaf = node
+                add(node)
+        else:
+            for node in self.root.tick():
+                status = node.status
+                tally[node][slot[id(status)]] += 1
+                if status is failure and not node.children:
+                    self.last_failed_leaf = node
         self.ticks += 1
         if observers:
             snapshot = TickSnapshot(
