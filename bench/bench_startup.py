@@ -9,7 +9,8 @@ set where a bare interpreter started in 0.023 s; here it takes 0.036-0.070 s fro
 site packages' .pth files alone import certifi and the editable-install finder), so each target is
 also judged as that ratio to the bare interpreter of the same run. Beside them, the interpreter
 importing only numpy, py_trees and PyYAML, the libraries validation needs (the world check
-computes with numpy; plugin nodes are py_trees behaviours): the floor under `validate`.
+computes with numpy; plugin nodes are py_trees behaviours): the floor under `validate`, and
+what validate takes above it (arborist's own imports, parsing and checks).
 Bytecode caches are on, as in a normal install: this machine's environment sets
 PYTHONDONTWRITEBYTECODE, which would add the compiling of every module (~0.07 s) to each run, so
 the children run without it after one warm-up run that writes the caches.
@@ -104,6 +105,7 @@ def main() -> None:
         for name, (command, _, _) in commands.items():
             samples[name].append(wall_s(command))
     bare = statistics.median(samples["python -c pass"])
+    floor = statistics.median(samples["python -c 'import numpy, py_trees, yaml'"])
     load = os.getloadavg()[0]
     print(
         f"start-up, median of {rounds} interleaved runs as whole processes "
@@ -122,6 +124,11 @@ def main() -> None:
         print(line)
         if name.startswith("python -c 'import"):
             print("    (the libraries validate cannot do without: its floor on this machine)")
+        if name.startswith("arborist validate") and target is not None:
+            print(
+                f"    arborist's own part (validate less its floor): {median - floor:.3f} s; "
+                f"the floor alone is {floor / target:.0%} of the target"
+            )
         if importtime_args is not None:
             print(f"    heavy imports: {', '.join(heavy_imports(importtime_args)) or 'none'}")
     yaml_figures(args.short)
