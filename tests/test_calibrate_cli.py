@@ -97,21 +97,25 @@ def test_a_calibrated_arm_away_from_the_pose_is_refused(fresh_state):
 
 
 def test_calibrate_errors_are_clear(fresh_state, capsys):
-    assert main(["calibrate", "arm", "--yes", "--device", "hid"]) == 1
+    # Exit statuses as for every command: 2 a wrong option or file, 3 the device.
+    assert main(["calibrate", "arm", "--yes", "--device", "hid"]) == 3
     assert "no HID device" in capsys.readouterr().err
-    assert main(["calibrate", "arm", "--yes", "--robot", str(builtin_robot_path())]) == 1
+    assert main(["calibrate", "arm", "--yes", "--robot", str(builtin_robot_path())]) == 2
     assert "packaged robot description" in capsys.readouterr().err
-    assert main(["calibrate", "load-cells", "--robot", "absent.yaml", "--mass-kg", "0.25"]) == 1
+    assert main(["calibrate", "arm", "--yes", "--average-s", "0"]) == 2
+    assert "--average-s must be > 0" in capsys.readouterr().err
+    assert main(["calibrate", "load-cells", "--robot", "absent.yaml", "--mass-kg", "0.25"]) == 2
     assert "absent.yaml does not exist; run `arborist calibrate arm" in capsys.readouterr().err
     for mass in ("0", "-0.1"):
-        assert main(["calibrate", "load-cells", "--mass-kg", mass]) == 1
+        assert main(["calibrate", "load-cells", "--mass-kg", mass]) == 2
         assert "must be a known weight > 0 kg" in capsys.readouterr().err
-    assert main(["calibrate", "load-cells"]) == 1
+    assert main(["calibrate", "load-cells"]) == 2
     assert "at least one known mass" in capsys.readouterr().err
     args = ["calibrate", "load-cells", "--device", "hid", "--robot", "x.yaml", "--mass-kg", "1"]
     (fresh_state / "x.yaml").write_text(builtin_robot_path().read_text())
-    assert main(args) == 1
+    assert main(args) == 3
     assert "no HID device" in capsys.readouterr().err
+    assert not list(fresh_state.glob("arm-*.yaml"))  # nothing was written
 
 
 def test_calibrate_load_cells_fits_the_simulated_cells_and_judges_the_weight_classes(
@@ -163,6 +167,6 @@ def test_load_cells_that_do_not_feel_the_load_are_a_clear_error_over_hid(
     assert main(["calibrate", "arm", "--yes", "--device", "hid", "--robot", "arm.yaml"]) == 0
     args = ["calibrate", "load-cells", "--device", "hid", "--robot", "arm.yaml",
             "--mass-kg", "0.25", "--yes", "--average-s", "0.1"]  # fmt: skip
-    assert main(args) == 1
+    assert main(args) == 1  # it ran, and the calibration did not succeed
     err = capsys.readouterr().err
     assert "does not feel the load" in err and "shoulder" in err

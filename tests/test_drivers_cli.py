@@ -35,9 +35,28 @@ def test_list_shows_each_board(monkeypatch, capsys):
     assert "/dev/hidraw3  3742:0007  serial=A1" in capsys.readouterr().out
 
 
-def test_missing_hid_board_is_a_clear_error(capsys):
-    assert main(["device", "status", "--device", "hid"]) == 1
+def test_missing_hid_board_is_a_clear_device_error(capsys):
+    assert main(["device", "status", "--device", "hid"]) == 3  # as for every command
     assert "3742:0007" in capsys.readouterr().err
+
+
+def test_a_bad_robot_description_is_invalid_input(tmp_path, capsys):
+    bad = tmp_path / "arm.yaml"
+    bad.write_text("name: [unclosed\n")
+    assert main(["device", "status", "--device", "mock", "--robot", str(bad)]) == 2
+    assert str(bad) in capsys.readouterr().err
+
+
+def test_a_host_that_cannot_list_boards_is_a_device_error(monkeypatch, capsys):
+    import arborist.drivers
+    from arborist.drivers import DeviceError
+
+    def refuse():
+        raise DeviceError("hidapi is not installed")
+
+    monkeypatch.setattr(arborist.drivers, "list_hid_devices", refuse)
+    assert main(["device", "list"]) == 3
+    assert "hidapi is not installed" in capsys.readouterr().err
 
 
 def test_list_shows_each_arm_with_its_serial_and_calibration_and_the_sim(

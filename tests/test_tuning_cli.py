@@ -45,7 +45,7 @@ def test_one_feed_forward_setting_runs_once(tmp_path, capsys):
 
 def test_a_step_past_the_limits_is_an_error_and_writes_nothing(tmp_path, capsys):
     code = main(["tune", "--joint", "base", "--step", "120", "--plot", str(tmp_path / "p.png")])
-    assert code == 1
+    assert code == 2  # the request is wrong: nothing moved
     assert "joint 'base'" in capsys.readouterr().err
     assert not (tmp_path / "p.png").exists()
 
@@ -90,7 +90,7 @@ def test_auto_writes_a_schedule_to_the_output_copy(tmp_path, capsys):
 )
 def test_bad_requests_fail_with_one_line(tmp_path, capsys, monkeypatch, argv, message):
     monkeypatch.chdir(tmp_path)
-    assert main(["tune", *argv]) == 1
+    assert main(["tune", *argv]) == 2  # invalid input, as for every command
     assert message in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
 
@@ -100,7 +100,7 @@ def test_in_place_refuses_the_shipped_description(tmp_path, capsys, monkeypatch)
     shipped = builtin_robot_path().read_text()
     code = main(["tune", "--auto", "--in-place", "--robot", str(builtin_robot_path()),
                  "--joint", "0", "--classes", "empty:0"])  # fmt: skip
-    assert code == 1
+    assert code == 2
     assert "refusing to overwrite" in capsys.readouterr().err
     assert builtin_robot_path().read_text() == shipped
 
@@ -124,3 +124,20 @@ def test_in_place_updates_a_copy_that_already_has_a_schedule(tmp_path, capsys, m
     (entry,) = load_robot(arm).gain_schedule
     assert entry.payload_class == "light"
     assert arm.read_text().count("gain_schedule:") == 1
+
+
+def test_a_board_that_is_not_there_is_a_device_error(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "--device", "hid", "--joint", "elbow"]) == 3  # as for every command
+    assert "arborist tune:" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_search_that_misses_its_target_exits_1_and_keeps_the_best_gains(tmp_path, capsys):
+    output = tmp_path / "arm.yaml"
+    code = main(["tune", "--auto", "--joint", "elbow", "--classes", "empty:0", "--budget", "1",
+                 "--settling", "0.001", "--output", str(output), "--plot", str(tmp_path / "a.png"),
+                 "--csv", str(tmp_path / "a.csv")])  # fmt: skip
+    assert code == 1
+    assert "did not meet the target" in capsys.readouterr().err
+    assert [e.payload_class for e in load_robot(output).gain_schedule] == ["empty"]

@@ -129,6 +129,21 @@ def test_cli_reports_a_missing_board_and_writes_nothing(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_cli_statuses_say_whose_fault_and_nothing_is_written(tmp_path, capsys):
+    out = tmp_path / "cal.yaml"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("camera: [not, a, model\n")
+    base = ["calibrate", "camera", "-o", str(out)]
+    assert main([*base, "--intrinsics", str(bad)]) == 2  # a wrong file: invalid input
+    assert str(bad) in capsys.readouterr().err
+    assert main([*base, "--source", str(tmp_path / "no-such-video.mp4")]) == 3  # the camera
+    assert "arborist calibrate camera:" in capsys.readouterr().err
+    missing = tmp_path / "no-such-folder" / "cal.yaml"
+    assert main(["calibrate", "camera", "-o", str(missing)]) == 2  # where it cannot write
+    assert f"cannot write {missing}" in capsys.readouterr().err
+    assert not out.exists() and not missing.exists()
+
+
 CALIBRATION_TEXT = default_camera_path().with_name("sim_calibration.yaml").read_text()
 
 

@@ -134,7 +134,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_camera(args: argparse.Namespace) -> int:
-    """Grab a frame, calibrate, save; exit 1 with a message on any error (nothing is written)."""
+    """Grab a frame, calibrate, save; nothing is written unless it succeeds. Exit 2 for a wrong
+    option or file (checked before the camera opens), 3 if the camera cannot be opened or read,
+    1 if no calibration comes out of the frame (e.g. the board is not found)."""
     from arborist.vision import CameraError, Checkerboard, VisionError, calibrate, open_camera
     from arborist.vision.camera_file import load_calibration, save_calibration
     from arborist.world import WORLDS_DIR, WorldError, load_world
@@ -148,25 +150,36 @@ def run_camera(args: argparse.Namespace) -> int:
         if args.source == "sim":
             world = load_world(args.world or WORLDS_DIR / "empty.yaml", seed=args.seed)
             world.checkerboard = board
-        with open_camera(args.source, world=world, camera_file=args.camera, seed=args.seed) as cam:
-            frame = cam.read()
         matrix = distortion = None
         if args.intrinsics:
             known = load_calibration(args.intrinsics)
             if known.camera is None:
                 raise CameraError(f"{args.intrinsics}: has no intrinsics")
             matrix, distortion = known.camera.matrix, known.camera.distortion
-        result = calibrate(frame, board, matrix=matrix, distortion=distortion)
-        save_calibration(result, args.output, name=f"calibration of {args.source}")
     except (VisionError, WorldError, OSError) as error:
+        return _fail("camera", str(error), EXIT_INVALID)
+    try:
+        with open_camera(args.source, world=world, camera_file=args.camera, seed=args.seed) as cam:
+            frame = cam.read()
+    except CameraError as error:
+        return _fail("camera", str(error), EXIT_DEVICE)
+    except (VisionError, WorldError, OSError) as error:  # e.g. a bad --camera file
+        return _fail("camera", str(error), EXIT_INVALID)
+    try:
+        result = calibrate(frame, board, matrix=matrix, distortion=distortion)
+    except VisionError as error:
         hint = ""
         if world is not None and world.objects and "checkerboard" in str(error):
             hint = (
                 f"; the world {args.world} puts {len(world.objects)} objects on the table, which "
                 "can hide the board's corners: calibrate with the empty world (leave out --world)"
             )
-        print(f"arborist calibrate camera: {error}{hint}", file=sys.stderr)
-        return 1
+        return _fail("camera", f"{error}{hint}", EXIT_FAILED)
+    try:
+        save_calibration(result, args.output, name=f"calibration of {args.source}")
+    except OSError as error:
+        problem = error.strerror or error
+        return _fail("camera", f"cannot write {args.output}: {problem}", EXIT_INVALID)
     cam_pos = result.camera.position_m if result.camera is not None else None
     print(f"board {board.columns}x{board.rows} found; intrinsics "
           f"{'given' if result.intrinsics_given else 'estimated'}")  # fmt: skip
@@ -180,9 +193,14 @@ def run_camera(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fail(command: str, message: str) -> int:
+EXIT_FAILED, EXIT_INVALID, EXIT_DEVICE = 1, 2, 3
+"""The `arborist` command's statuses: the calibration did not succeed (1), an option or a file is
+wrong (2), the device failed (3)."""
+
+
+def _fail(command: str, message: str, status: int) -> int:
     print(f"arborist calibrate {command}: {message}", file=sys.stderr)
-    return 1
+    return status
 
 
 def open_with_copy(args: argparse.Namespace, *, create: bool) -> tuple[Any, Path]:
@@ -220,11 +238,13 @@ def run_arm(args: argparse.Namespace) -> int:
     from arborist.drivers.homing import CalibrationError, calibrate_arm
 
     if not args.average_s > 0:
-        return _fail("arm", f"--average-s must be > 0, got {args.average_s}")
+        return _fail("arm", f"--average-s must be > 0, got {args.average_s}", EXIT_INVALID)
     try:
         robot, path = open_with_copy(args, create=True)
-    except (DeviceError, DescriptionFileError, ValueError) as error:
-        return _fail("arm", str(error))
+    except DeviceError as error:
+        return _fail("arm", str(error), EXIT_DEVICE)
+    except (DescriptionFileError, ValueError) as error:
+        return _fail("arm", str(error), EXIT_INVALID)
     try:
         with robot:
             _wait_for_pose(robot, args)
@@ -237,8 +257,12 @@ def run_arm(args: argparse.Namespace) -> int:
                 today = datetime.datetime.now(datetime.UTC).date().isoformat()
                 write_fields(path, {("calibration",): {"home_offset_ticks": offsets,
                                                        "date": today}})  # fmt: skip
-    except (DeviceError, CalibrationError, DescriptionFileError) as error:
-        return _fail("arm", str(error))
+    except DeviceError as error:
+        return _fail("arm", str(error), EXIT_DEVICE)
+    except CalibrationError as error:  # e.g. the arm is away from the calibration pose
+        return _fail("arm", str(error), EXIT_FAILED)
+    except DescriptionFileError as error:
+        return _fail("arm", str(error), EXIT_INVALID)
     print(f"arm {robot.serial}: home offsets {offsets} ticks "
           f"(spread while averaging {result.spread_ticks.round(1).tolist()} ticks)")  # fmt: skip
     print(f"the pose reads {[round(math.degrees(v), 3) for v in result.reading_rad]} deg")
@@ -288,7 +312,9 @@ def _hang(robot: Any, mass_kg: float, args: argparse.Namespace) -> None:
 
 
 def run_load_cells(args: argparse.Namespace) -> int:
-    """Calibrate the load cells and write them into the description; exit 1 on any error."""
+    """Calibrate the load cells and write them into the description; exit 1 if the weight
+    classes cannot be told apart or the fit fails, 2 for wrong options or files, 3 for the
+    device."""
     import numpy as np
 
     from arborist.drivers import DeviceError
@@ -309,8 +335,10 @@ def run_load_cells(args: argparse.Namespace) -> int:
             raise ValueError("--average-s and --window-s must be > 0")
         classes, rate_hz = _weight_classes(args.mission) if args.mission else ({}, 100.0)
         robot, path = open_with_copy(args, create=False)
-    except (DeviceError, DescriptionFileError, LoadCellCalibrationError, ValueError) as error:
-        return _fail("load-cells", str(error))
+    except DeviceError as error:
+        return _fail("load-cells", str(error), EXIT_DEVICE)
+    except (DescriptionFileError, LoadCellCalibrationError, ValueError) as error:
+        return _fail("load-cells", str(error), EXIT_INVALID)  # the masses, options or files
     try:
         with robot:
             if not robot.status().calibrated:
@@ -351,8 +379,12 @@ def run_load_cells(args: argparse.Namespace) -> int:
                     f"{fit.offset_sigma_counts:.2g} counts, {scale_note}"
                 )
             write_fields(path, values, notes)
-    except (DeviceError, DescriptionFileError, LoadCellCalibrationError, MoveError) as error:
-        return _fail("load-cells", str(error))
+    except (DeviceError, MoveError) as error:
+        return _fail("load-cells", str(error), EXIT_DEVICE)
+    except LoadCellCalibrationError as error:  # e.g. a cell that does not feel the load
+        return _fail("load-cells", str(error), EXIT_FAILED)
+    except DescriptionFileError as error:
+        return _fail("load-cells", str(error), EXIT_INVALID)
     names = [j.name for j in robot.description.joints]
     print(f"{'joint':10} {'offset counts':>18} {'scale N·m/count':>26} {'noise counts':>13}")
     for name, fit in zip(names, fits, strict=True):

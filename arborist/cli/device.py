@@ -153,9 +153,9 @@ def _list(args: argparse.Namespace) -> int:
 
     try:
         devices = list_hid_devices()
-    except DeviceError as error:
+    except DeviceError as error:  # e.g. hidapi missing or refused
         print(f"arborist device list: {error}", file=sys.stderr)
-        return 1
+        return 3
     spec = CODEC.spec
     if not devices:
         print(f"no HID device {spec.vid:04x}:{spec.pid:04x} found (see docs/hardware.md)")
@@ -224,7 +224,7 @@ def _status(args: argparse.Namespace) -> int:
         robot = connect(args.device, args.robot, seed=args.seed, **options)
     except (DeviceError, RobotDescriptionError) as error:
         print(f"arborist device status: {error}", file=sys.stderr)
-        return 1
+        return 3 if isinstance(error, DeviceError) else 2
     try:
         with robot:
             if not args.watch:
@@ -244,4 +244,4 @@ def _status(args: argparse.Namespace) -> int:
             return 0
     except DeviceError as error:
         print(f"\narborist device status: {error}", file=sys.stderr)
-        return 1
+        return 3

@@ -8,7 +8,9 @@ import math
 import sys
 from pathlib import Path
 
-EXIT_OK, EXIT_FAILURE = 0, 1
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_ERROR = 0, 1, 2, 3
+"""The `arborist` command's statuses: the tuning missed (1), the request or a file is wrong (2),
+the device failed (3)."""
 
 
 def _gains(text: str):
@@ -148,13 +150,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.set_defaults(handler=run_tune)
 
 
-def _error(message: str) -> int:
+def _error(message: str, status: int = EXIT_USAGE) -> int:
+    """Print one line and return the status (default: the request is wrong, 2)."""
     print(f"arborist tune: {message}", file=sys.stderr)
-    return EXIT_FAILURE
+    return status
 
 
 def run_tune(args: argparse.Namespace) -> int:
-    """Dispatch to a manual step test or the auto-tuner; errors are one line, exit 1."""
+    """Dispatch to a manual step test or the auto-tuner; errors are one line: exit 2 for a
+    wrong request or description, 3 for the device, 1 when the tuning did not find its gains."""
     from arborist.drivers import DeviceError
     from arborist.robot import RobotDescriptionError, load_robot
     from arborist.tuning import GainScheduleError
@@ -168,7 +172,9 @@ def run_tune(args: argparse.Namespace) -> int:
         if args.manual:
             return _run_procedure(args, description)
         return _run_manual(args, description)
-    except (RobotDescriptionError, GainScheduleError, DeviceError, ValueError) as error:
+    except DeviceError as error:
+        return _error(str(error), EXIT_ERROR)
+    except (RobotDescriptionError, GainScheduleError, ValueError) as error:
         return _error(str(error))
 
 
@@ -283,7 +289,7 @@ def _run_procedure(args: argparse.Namespace, description) -> int:
         print(f"{stage.name:9}: " + (f"kp={chosen.kp:.4g} ki={chosen.ki:.4g} kd={chosen.kd:.4g}"
                                      if chosen else "nothing met this stage"))  # fmt: skip
     if result.gains is None:
-        return _error(f"the procedure stopped at '{result.stages[-1].name}'")
+        return _error(f"the procedure stopped at '{result.stages[-1].name}'", EXIT_FAILURE)
     g = result.gains
     print(f"put into your description: gains: {{kp: {g.kp:.4g}, ki: {g.ki:.4g}, kd: {g.kd:.4g}}}")
     return EXIT_OK
@@ -361,7 +367,8 @@ def _run_auto(args: argparse.Namespace, description) -> int:
     if not result.all_met:
         return _error(
             "some joints did not meet the target (see MISSES above); the schedule "
-            "holds the best gains found: try a larger --budget or another window"
+            "holds the best gains found: try a larger --budget or another window",
+            EXIT_FAILURE,
         )
     return EXIT_OK
 
