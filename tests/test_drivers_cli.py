@@ -40,6 +40,23 @@ def test_missing_hid_board_is_a_clear_device_error(capsys):
     assert "3742:0007" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("--rate-hz", "nan", "must be a finite number"),
+        ("--rate-hz", "0", "must be > 0"),
+        ("--rate-hz", "1e9", "must be <= 1000 Hz"),  # a hang: robot time barely moving
+        ("--duration", "inf", "must be a finite number"),
+        ("--duration", "-1", "must be > 0"),
+    ],
+)
+def test_watch_refuses_rates_and_durations_it_cannot_keep(capsys, option, value, message):
+    assert main(["device", "status", "--device", "mock", "--watch", option, value]) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err and option in captured.err
+    assert captured.out == ""  # refused before connecting
+
+
 def test_a_bad_robot_description_is_invalid_input(tmp_path, capsys):
     bad = tmp_path / "arm.yaml"
     bad.write_text("name: [unclosed\n")

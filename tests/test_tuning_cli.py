@@ -85,6 +85,7 @@ def test_auto_writes_a_schedule_to_the_output_copy(tmp_path, capsys):
         (["--auto", "--gains", "1,1,1", "--output", "x.yaml"], "--gains and --auto"),
         (["--output", "x.yaml"], "go with --auto"),
         (["--joint", "wrist"], "unknown joint 'wrist'"),
+        (["--step", "nan"], "argument --step: must be a finite number"),
         (["--auto", "--classes", "a:5,b:1", "--output", "x.yaml"], "increasing"),
     ],
 )

@@ -10,6 +10,8 @@ import sys
 import time
 from typing import Any
 
+from arborist.cli.argtypes import positive
+
 SIM_FAULTS = {
     # --sim-fault KIND[:JOINT]: the simulator option it sets (fw-sim's Firmware options).
     "reversed": "reversed_motor",
@@ -20,6 +22,17 @@ SIM_FAULTS = {
 }
 NOISY_COUNTS = 60.0
 """The load-cell noise (counts, 1 sigma) of `--sim-fault noisy:J`: far above a healthy cell's."""
+
+
+MAX_WATCH_RATE_HZ = 1000.0
+"""The fastest `device status --watch` refresh: the firmware's control rate, one status a tick."""
+
+
+def _watch_rate_hz(text: str) -> float:
+    value = positive(text)
+    if value > MAX_WATCH_RATE_HZ:
+        raise argparse.ArgumentTypeError(f"must be <= {MAX_WATCH_RATE_HZ:g} Hz, got {text!r}")
+    return value
 
 
 def _device_kind(text: str) -> str:
@@ -129,9 +142,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     status.add_argument("--robot", help="robot description name or file (default: rbe3001)")
     status.add_argument("--seed", type=int, default=0, help="simulator seed")
     status.add_argument("--watch", action="store_true", help="refresh the line until Ctrl-C")
-    status.add_argument("--rate-hz", type=float, default=10.0, help="refresh rate of --watch")
     status.add_argument(
-        "--duration", type=float, default=None, help="stop watching after this many robot seconds"
+        "--rate-hz", type=_watch_rate_hz, default=10.0, help="refresh rate of --watch, Hz (<= 1000)"
+    )
+    status.add_argument(
+        "--duration",
+        type=positive,
+        default=None,
+        help="stop watching after this many robot seconds",
     )
     status.set_defaults(handler=_status)
 
@@ -217,9 +235,6 @@ def _status(args: argparse.Namespace) -> int:
     from arborist.robot import RobotDescriptionError
 
     options = {"path": args.path} if args.device == "hid" and args.path else {}
-    if args.rate_hz <= 0:
-        print("arborist device status: --rate-hz must be > 0", file=sys.stderr)
-        return 2
     try:
         robot = connect(args.device, args.robot, seed=args.seed, **options)
     except (DeviceError, RobotDescriptionError) as error:

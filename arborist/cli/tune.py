@@ -8,6 +8,8 @@ import math
 import sys
 from pathlib import Path
 
+from arborist.cli.argtypes import finite, positive
+
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_ERROR = 0, 1, 2, 3
 """The `arborist` command's statuses: the tuning missed (1), the request or a file is wrong (2),
 the device failed (3)."""
@@ -39,16 +41,6 @@ def _window(text: str) -> tuple[float, float]:
     return low, high
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
-
-
 def _grams(text: str) -> float:
     try:
         value = float(text)
@@ -74,7 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tune.add_argument("--device", choices=("sim", "hid"), default="sim", help="sim (default) | hid")
     tune.add_argument("--joint", help="base | shoulder | elbow | 0..2 (--auto default: all)")
     tune.add_argument(
-        "--step", type=float, default=None,
+        "--step", type=finite, default=None,
         help="step size, deg, signed (step tests 20; --auto 5.73, i.e. 0.1 rad)",
     )  # fmt: skip
     tune.add_argument(
@@ -106,7 +98,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         const=False,
         help="gravity feed-forward off",
     )
-    tune.add_argument("--duration", type=_positive, default=1.5, help="record length, s (1.5)")
+    tune.add_argument("--duration", type=positive, default=1.5, help="record length, s (1.5)")
     tune.add_argument("--seed", type=int, default=0, help="simulator noise seed (0)")
     tune.add_argument("--plot", help="PNG to write (tune-JOINT.png; --auto: tune-auto.png)")
     tune.add_argument("--csv", help="CSV to write (tune-JOINT.csv; --auto: tune-auto.csv)")
@@ -130,7 +122,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="target overshoot window of the final gains, %% (0,10: a stable response)",
     )
     auto.add_argument(
-        "--settling", type=_positive, default=0.3, help="target settling time, s (0.3)"
+        "--settling", type=positive, default=0.3, help="target settling time, s (0.3)"
     )
     auto.add_argument(
         "--budget", type=int, default=None, help="simulated candidates per joint and class (24)"
