@@ -102,8 +102,9 @@ def test_calibrate_errors_are_clear(fresh_state, capsys):
     assert "no HID device" in capsys.readouterr().err
     assert main(["calibrate", "arm", "--yes", "--robot", str(builtin_robot_path())]) == 2
     assert "packaged robot description" in capsys.readouterr().err
-    assert main(["calibrate", "arm", "--yes", "--average-s", "0"]) == 2
-    assert "--average-s must be > 0" in capsys.readouterr().err
+    for bad in ("0", "nan", "inf"):  # inf would average for ever
+        assert main(["calibrate", "arm", "--yes", "--average-s", bad]) == 2
+        assert "argument --average-s: must be" in capsys.readouterr().err
     assert main(["calibrate", "load-cells", "--robot", "absent.yaml", "--mass-kg", "0.25"]) == 2
     assert "absent.yaml does not exist; run `arborist calibrate arm" in capsys.readouterr().err
     for mass in ("0", "-0.1"):

@@ -49,6 +49,9 @@ def test_the_campaign_command_sweeps_writes_the_page_and_resumes(tmp_path, capsy
         (["--worlds", "nowhere/*.yaml"], "--worlds nowhere/\\*.yaml: no world file matches"),
         (["--set", "grasp.min_opening=0.1", "--set", "grasp.min_opening=0.2"], "swept twice"),
         (["--workers", "-1"], "--workers -1"),
+        (["--workers", "100000"], r"--workers 100000: this machine has \d+ cores; at most \d+ "),
+        (["--seeds", "0:100000000000"], "100000000000 seeds; a campaign runs at most 1000000"),
+        (["--sample-seed", "-1"], "argument --sample-seed: must be between 0 and"),
     ],
 )
 def test_bad_campaign_input_is_one_clear_line_and_exit_2(extra, message, capsys) -> None:

@@ -3,6 +3,7 @@ file:line:col, the draw per seed), case keys, the Wilson interval, reason codes,
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -11,7 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from arborist.campaign import CampaignError, CampaignSpec, Summary, load_fault_mix
-from arborist.campaign.cases import parse_seeds
+from arborist.campaign.cases import MAX_CASES, grid_row, parse_seeds
 from arborist.campaign.faultmix import mix_text, parse_fault_mix
 from arborist.campaign.judge import reason_code
 from arborist.campaign.overrides import parse_set
@@ -37,6 +38,22 @@ def test_seed_ranges() -> None:
                        ("1,1", "twice")]:  # fmt: skip
         with pytest.raises(CampaignError, match=words):
             parse_seeds(bad)
+
+
+def test_a_campaign_too_large_to_hold_is_refused_before_anything_is_built() -> None:
+    with pytest.raises(CampaignError, match=r"--seeds 0:100000000000: 100000000000 seeds; a "):
+        parse_seeds("0:100000000000")  # was a MemoryError
+    assert len(parse_seeds(f"0:{MAX_CASES}")) == MAX_CASES
+    ten = [0.01 * i for i in range(1, 11)]
+    grid = {f"grasp.p{i}": ten for i in range(7)}  # 10**7 settings: never built
+    with pytest.raises(CampaignError, match=r"= 20000000 cases; a campaign runs at most"):
+        CampaignSpec.build(MISSION, seeds="0:2", worlds=[WORLD], sweeps=grid)
+
+
+@given(st.lists(st.lists(st.integers(), min_size=1, max_size=4), min_size=1, max_size=4))
+def test_a_sampled_setting_is_the_row_of_the_grid_it_names(columns) -> None:
+    grid = list(itertools.product(*columns))
+    assert [tuple(grid_row(columns, i)) for i in range(len(grid))] == grid
 
 
 def test_set_sweeps_read_yaml_values() -> None:

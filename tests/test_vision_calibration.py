@@ -136,6 +136,10 @@ def test_cli_statuses_say_whose_fault_and_nothing_is_written(tmp_path, capsys):
     base = ["calibrate", "camera", "-o", str(out)]
     assert main([*base, "--intrinsics", str(bad)]) == 2  # a wrong file: invalid input
     assert str(bad) in capsys.readouterr().err
+    for option, value in (("--seed", "-1"), ("--board-yaw-deg", "nan"), ("--board-origin", "0,inf"),
+                          ("--square-mm", "0")):  # fmt: skip
+        assert main([*base, option, value]) == 2  # was a bug report (seed) or "no board found"
+        assert f"argument {option}:" in capsys.readouterr().err
     assert main([*base, "--source", str(tmp_path / "no-such-video.mp4")]) == 3  # the camera
     assert "arborist calibrate camera:" in capsys.readouterr().err
     missing = tmp_path / "no-such-folder" / "cal.yaml"

@@ -13,6 +13,7 @@ import glob
 import hashlib
 import itertools
 import json
+import math
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -57,18 +58,30 @@ class Case:
         return " ".join(shlex.quote(p) for p in parts)
 
 
+MAX_CASES = 1_000_000
+"""The most cases one campaign runs (seeds x worlds x settings): its case list, ~1 KB a case, is
+held by the client; more is refused before anything is built."""
+MAX_SAMPLED_GRID = 2**62
+"""The largest grid of settings `--sample` draws from (numpy's generator draws int64 indices)."""
+
+
 def parse_seeds(text: str) -> list[int]:
     """'0:1000' (start:stop, stop excluded), '7' or '1,5,9' -> the seeds; CampaignError if bad."""
     option = f"--seeds {text}"
     try:
         if ":" in text:
             start, _, stop = text.partition(":")
-            seeds = list(range(int(start), int(stop)))
+            seeds: range | list[int] = range(int(start), int(stop))
         else:
             seeds = [int(part) for part in text.split(",")]
     except ValueError:
         message = f"{option}: expected START:STOP, N or N,M,... (whole numbers)"
         raise CampaignError(message) from None
+    if len(seeds) > MAX_CASES:
+        raise CampaignError(
+            f"{option}: {len(seeds)} seeds; a campaign runs at most {MAX_CASES} cases"
+        )
+    seeds = list(seeds)
     if not seeds:
         raise CampaignError(f"{option}: the range holds no seed (STOP is excluded)")
     if min(seeds) < 0:
@@ -76,6 +89,15 @@ def parse_seeds(text: str) -> list[int]:
     if len(set(seeds)) != len(seeds):
         raise CampaignError(f"{option}: a seed is given twice")
     return seeds
+
+
+def grid_row(columns: list[list[Any]], index: int) -> list[Any]:
+    """Row `index` of itertools.product(*columns), computed (the last column varies fastest)."""
+    row = []
+    for values in reversed(columns):
+        index, digit = divmod(index, len(values))
+        row.append(values[digit])
+    return row[::-1]
 
 
 def expand_worlds(pattern: str) -> list[str]:
@@ -184,6 +206,7 @@ class CampaignSpec:
             faults_file=None if faults is None or isinstance(faults, FaultMix) else str(faults),
             mission_digest=mission_digest(base),
         )
+        spec._check_size()
         spec._check_worlds()
         for world in spec.worlds:
             loaded = load_mission_for(spec.mission, world, {})  # the mission with this world
@@ -192,6 +215,20 @@ class CampaignSpec:
                     apply_overrides(loaded, {name: value}, check_only=True)
         spec.settings()  # a bad --sample fails here, before any run
         return spec
+
+    def _grid_size(self) -> int:
+        return math.prod(len(values) for values in self.sweeps.values())
+
+    def _check_size(self) -> None:
+        """CampaignError if the campaign holds more than MAX_CASES cases."""
+        per_seed = len(self.worlds) * (self._grid_size() if self.sample is None else self.sample)
+        total = len(self.seeds) * per_seed
+        if total > MAX_CASES:
+            raise CampaignError(
+                f"{len(self.seeds)} seeds x {len(self.worlds)} worlds x "
+                f"{per_seed // max(len(self.worlds), 1)} settings = {total} cases; a campaign "
+                f"runs at most {MAX_CASES} (fewer seeds, values or a --sample)"
+            )
 
     def _check_worlds(self) -> None:
         from arborist.world.cell import load_cell_world
@@ -211,24 +248,28 @@ class CampaignSpec:
                 self.fault_mix.check_world(loaded.names(), world)
 
     def settings(self) -> list[dict[str, Any]]:
-        """The parameter settings: the grid of the sweeps, or `sample` of them (seeded)."""
+        """The parameter settings: the grid of the sweeps (in itertools.product order, by
+        parameter name), or `sample` of them (seeded). A sample is drawn by index, so a large
+        grid is never built whole."""
         names = sorted(self.sweeps)
-        grid = [
-            dict(zip(names, values, strict=True))
-            for values in itertools.product(*(self.sweeps[n] for n in names))
-        ]
+        columns = [self.sweeps[n] for n in names]
+        size = self._grid_size()
         if self.sample is None:
-            return grid
-        if not 1 <= self.sample <= len(grid):
+            return [dict(zip(names, values, strict=True)) for values in itertools.product(*columns)]
+        if size > MAX_SAMPLED_GRID:
             raise CampaignError(
-                f"--sample {self.sample}: expected 1..{len(grid)} "
-                f"(the grid has {len(grid)} settings)"
+                f"--sample {self.sample}: the grid has {size} settings, more than a sample is "
+                f"drawn from (at most {MAX_SAMPLED_GRID}); sweep fewer values"
+            )
+        if not 1 <= self.sample <= size:
+            raise CampaignError(
+                f"--sample {self.sample}: expected 1..{size} (the grid has {size} settings)"
             )
         import numpy as np
 
         rng = np.random.default_rng(self.sample_seed)
-        picked = sorted(rng.choice(len(grid), size=self.sample, replace=False).tolist())
-        return [grid[i] for i in picked]
+        picked = sorted(rng.choice(size, size=self.sample, replace=False).tolist())
+        return [dict(zip(names, grid_row(columns, i), strict=True)) for i in picked]
 
     def cases(self) -> list[Case]:
         """Every case, seed by seed (so a part-finished campaign covers worlds and settings)."""

@@ -55,6 +55,11 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+WORKERS_PER_CORE = 4
+"""The most local workers per core `--workers` may ask for: each is a process of ~155 MB, and
+more than one per core only shares the cores."""
+
+
 class _Progress:
     """A rich progress bar on stderr: cases done, failures so far, time left."""
 
@@ -219,6 +224,12 @@ def run_campaign(
     """
     if workers is not None and workers < 0:
         raise CampaignError(f"--workers {workers}: expected 0 (in this process) or more")
+    most = WORKERS_PER_CORE * default_workers()
+    if scheduler is None and workers is not None and workers > most:
+        raise CampaignError(
+            f"--workers {workers}: this machine has {default_workers()} cores; at most {most} "
+            "local workers (for more, start a cluster and pass --scheduler)"
+        )
     workers = default_workers() if workers is None else workers
     cases = spec.cases()
     store = ResultStore(folder, flush_rows=flush_rows)
@@ -233,7 +244,8 @@ def run_campaign(
     try:
         with ExitStack() as stack:
             if todo and (scheduler is not None or workers > 0):
-                client, count = stack.enter_context(_client(workers, scheduler))
+                # no more local workers than cases left: an idle one only costs its start-up
+                client, count = stack.enter_context(_client(min(workers, len(todo)), scheduler))
                 records = _on_cluster(todo, client, count)
             else:
                 records = _in_process(todo)

@@ -1,5 +1,5 @@
-"""Number types for command-line options: each refuses text that is not a finite number in its
-range (nan, inf, 1e999 included), and argparse prints the option and the value refused."""
+"""Number types for command-line options: each refuses text that is not a number in its range
+(nan, inf, 1e999 and negative seeds included), and argparse prints the option and the value."""
 
 from __future__ import annotations
 
@@ -23,4 +23,19 @@ def positive(text: str) -> float:
     value = finite(text)
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return value
+
+
+MAX_SEED = 2**63 - 1
+"""The largest seed: numpy's generators take any non-negative int; reports store it as int64."""
+
+
+def seed(text: str) -> int:
+    """A whole number 0..MAX_SEED."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"must be between 0 and {MAX_SEED}, got {text}")
     return value

@@ -14,6 +14,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from arborist.cli.argtypes import finite, positive, seed
+
 
 def _pattern(text: str) -> tuple[int, int]:
     try:
@@ -32,6 +34,8 @@ def _xy(text: str) -> tuple[float, float]:
         raise argparse.ArgumentTypeError(
             f"expected X,Y in metres, e.g. 0.24,-0.08, got {text!r}"
         ) from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise argparse.ArgumentTypeError(f"X,Y must be finite numbers, got {text!r}")
     return x, y
 
 
@@ -56,7 +60,7 @@ def _register_arm(sub: argparse._SubParsersAction) -> None:
     arm.add_argument("--yes", action="store_true", help="do not wait for Enter (tests, CI, sim)")
     arm.add_argument("--force", action="store_true",
                      help="re-calibrate a calibrated arm that reads far from the pose")  # fmt: skip
-    arm.add_argument("--average-s", type=float, default=0.5, help="averaging window, s (0.5)")
+    arm.add_argument("--average-s", type=positive, default=0.5, help="averaging window, s (0.5)")
     arm.set_defaults(handler=run_arm)
 
 
@@ -75,14 +79,14 @@ def _register_load_cells(sub: argparse._SubParsersAction) -> None:
     add_device_arguments(cells, robot_help=ROBOT_COPY_HELP)
     cells.add_argument("--mass-kg", type=float, action="append", default=[],
                        help="a known mass at the tool, kg (repeatable; e.g. 0.25)")  # fmt: skip
-    cells.add_argument("--pose-deg", type=float, nargs=3, default=[0.0, 60.0, 30.0],
+    cells.add_argument("--pose-deg", type=finite, nargs=3, default=[0.0, 60.0, 30.0],
                        metavar=("Q1", "Q2", "Q3"),
                        help="the pose to calibrate at, deg (weighing pose 0 60 30)")  # fmt: skip
-    cells.add_argument("--average-s", type=float, default=2.0,
+    cells.add_argument("--average-s", type=positive, default=2.0,
                        help="averaging window per reading, s (2)")  # fmt: skip
     cells.add_argument("--mission", type=Path,
                        help="a mission whose sorting.weight_classes_g to check")  # fmt: skip
-    cells.add_argument("--window-s", type=float, default=0.3,
+    cells.add_argument("--window-s", type=positive, default=0.3,
                        help="the weigh node's averaging window to judge, s (0.3)")  # fmt: skip
     cells.add_argument("--yes", action="store_true", help="do not wait for Enter (tests, CI)")
     cells.set_defaults(handler=run_load_cells)
@@ -109,7 +113,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--board", type=_pattern, default=(9, 6), help="inner corners COLSxROWS (default 9x6)"
     )
     camera.add_argument(
-        "--square-mm", type=float, default=20.0, help="square size, mm (default 20)"
+        "--square-mm", type=positive, default=20.0, help="square size, mm (default 20)"
     )
     camera.add_argument(
         "--board-origin",
@@ -119,7 +123,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     camera.add_argument(
         "--board-yaw-deg",
-        type=float,
+        type=finite,
         default=90.0,
         help="board x axis angle from the robot x axis, deg (default 90)",
     )
@@ -128,7 +132,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--camera", help="sim only: the simulated camera file (default: missions/cameras/sim.yaml)"
     )
     camera.add_argument("--world", help="sim only: world to show with the board (default: empty)")
-    camera.add_argument("--seed", type=int, default=0, help="sim only: render seed")
+    camera.add_argument("--seed", type=seed, default=0, help="sim only: render seed")
     camera.add_argument("--output", "-o", default="calibration.yaml", help="YAML file to write")
     camera.set_defaults(handler=run_camera)
 
@@ -237,8 +241,6 @@ def run_arm(args: argparse.Namespace) -> int:
     from arborist.drivers.description_file import DescriptionFileError, write_fields
     from arborist.drivers.homing import CalibrationError, calibrate_arm
 
-    if not args.average_s > 0:
-        return _fail("arm", f"--average-s must be > 0, got {args.average_s}", EXIT_INVALID)
     try:
         robot, path = open_with_copy(args, create=True)
     except DeviceError as error:
@@ -331,8 +333,6 @@ def run_load_cells(args: argparse.Namespace) -> int:
 
     try:
         check_masses(args.mass_kg)
-        if not (args.average_s > 0 and args.window_s > 0):
-            raise ValueError("--average-s and --window-s must be > 0")
         classes, rate_hz = _weight_classes(args.mission) if args.mission else ({}, 100.0)
         robot, path = open_with_copy(args, create=False)
     except DeviceError as error:

@@ -14,6 +14,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from arborist.cli.argtypes import seed
+
 EXIT_INVALID = 2
 EXIT_ERROR = 3
 
@@ -35,7 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="sweep a node parameter over these values (repeatable: a grid)",
     )
     p.add_argument("--sample", type=int, help="run N settings of the grid, drawn at random")
-    p.add_argument("--sample-seed", type=int, default=0, help="seed of --sample (default 0)")
+    p.add_argument("--sample-seed", type=seed, default=0, help="seed of --sample (default 0)")
     p.add_argument("--device", choices=("sim", "mock"), help="override the mission's device")
     where = p.add_mutually_exclusive_group()
     where.add_argument(

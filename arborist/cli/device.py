@@ -10,7 +10,7 @@ import sys
 import time
 from typing import Any
 
-from arborist.cli.argtypes import positive
+from arborist.cli.argtypes import positive, seed
 
 SIM_FAULTS = {
     # --sim-fault KIND[:JOINT]: the simulator option it sets (fw-sim's Firmware options).
@@ -84,9 +84,9 @@ def add_device_arguments(parser: argparse.ArgumentParser, *, robot_help: str = "
     parser.add_argument(
         "--robot", help=robot_help or "robot description name or file (default: rbe3001)"
     )
-    parser.add_argument("--seed", type=int, default=0, help="simulator noise seed")
+    parser.add_argument("--seed", type=seed, default=0, help="simulator noise seed")
     parser.add_argument(
-        "--arm-seed", type=int, default=0, help="which simulated arm (its magnets and serial)"
+        "--arm-seed", type=seed, default=0, help="which simulated arm (its magnets and serial)"
     )
     parser.add_argument(
         "--sim-fault", type=sim_fault, action="append", default=[], metavar="KIND[:JOINT]",
@@ -121,7 +121,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     listing = commands.add_parser(
         "list", help="the boards plugged in (USB serial number, calibration) and the sim's arm"
     )
-    listing.add_argument("--arm-seed", type=int, default=0, help="which simulated arm to show")
+    listing.add_argument("--arm-seed", type=seed, default=0, help="which simulated arm to show")
     listing.set_defaults(handler=_list)
 
     check = commands.add_parser(
@@ -140,7 +140,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     status.add_argument("--path", help="HID device path (from `arborist device list`)")
     status.add_argument("--robot", help="robot description name or file (default: rbe3001)")
-    status.add_argument("--seed", type=int, default=0, help="simulator seed")
+    status.add_argument("--seed", type=seed, default=0, help="simulator seed")
     status.add_argument("--watch", action="store_true", help="refresh the line until Ctrl-C")
     status.add_argument(
         "--rate-hz", type=_watch_rate_hz, default=10.0, help="refresh rate of --watch, Hz (<= 1000)"

@@ -14,10 +14,11 @@ import os
 import sys
 from pathlib import Path
 
+from arborist.cli.argtypes import seed
+
 EXIT_INVALID = 2
 EXIT_ERROR = 3
 EXIT_WRITE_ERROR = 4
-MAX_SEED = 2**63 - 1
 NO_VIEW_ENV = "ARBORIST_NO_VIEW"
 """Set (not '' or '0'), `arborist run` opens no live view; the pytest plugin sets it."""
 
@@ -26,16 +27,6 @@ def view_wanted(flag: bool) -> bool:
     """Whether `arborist run` opens the live view: --no-view not given and ARBORIST_NO_VIEW
     unset, empty or '0'."""
     return flag and os.environ.get(NO_VIEW_ENV, "").strip() in ("", "0")
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if not 0 <= value <= MAX_SEED:
-        raise argparse.ArgumentTypeError(f"must be between 0 and {MAX_SEED}, got {text}")
-    return value
 
 
 def _add_trust_options(parser: argparse.ArgumentParser) -> None:
@@ -83,7 +74,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--device", type=device_kind, help="sim | mock | hid | hid:SERIAL, overrides the mission's"
     )
     run.add_argument("--world", type=Path, help="world file, overrides the mission's world:")
-    run.add_argument("--seed", type=_seed, default=0, help="simulator / mock seed (default 0)")
+    run.add_argument("--seed", type=seed, default=0, help="simulator / mock seed (default 0)")
     pace = run.add_mutually_exclusive_group()
     pace.add_argument(
         "--fast", dest="realtime", action="store_false", help="simulated time (default)"

@@ -8,7 +8,7 @@ import math
 import sys
 from pathlib import Path
 
-from arborist.cli.argtypes import finite, positive
+from arborist.cli.argtypes import finite, positive, seed
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_ERROR = 0, 1, 2, 3
 """The `arborist` command's statuses: the tuning missed (1), the request or a file is wrong (2),
@@ -99,7 +99,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="gravity feed-forward off",
     )
     tune.add_argument("--duration", type=positive, default=1.5, help="record length, s (1.5)")
-    tune.add_argument("--seed", type=int, default=0, help="simulator noise seed (0)")
+    tune.add_argument("--seed", type=seed, default=0, help="simulator noise seed (0)")
     tune.add_argument("--plot", help="PNG to write (tune-JOINT.png; --auto: tune-auto.png)")
     tune.add_argument("--csv", help="CSV to write (tune-JOINT.csv; --auto: tune-auto.csv)")
     tune.add_argument(
