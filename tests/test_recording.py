@@ -170,6 +170,13 @@ def test_the_cli_exports_and_plots_and_refuses_an_empty_recording(sort_run, tmp_
     out = subprocess.run([*run, "plot", str(tmp_path / "junk.mcap")],
                          capture_output=True, text=True, timeout=120)  # fmt: skip
     assert out.returncode == 2 and "not an MCAP file" in out.stderr
+    for output in (tmp_path, tmp_path / "plain-name"):  # a folder; a name without .png
+        out = subprocess.run([*run, "plot", str(sort_run.report_path), "--output", str(output)],
+                             capture_output=True, text=True, timeout=120)  # fmt: skip
+        if output.is_dir():
+            assert out.returncode == 2 and "Is a directory" in out.stderr, out.stderr
+        else:  # written where asked, as a PNG (matplotlib would have added .png)
+            assert out.returncode == 0 and output.read_bytes().startswith(b"\x89PNG")
 
 
 KILLED = """

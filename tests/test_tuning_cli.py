@@ -142,3 +142,14 @@ def test_a_search_that_misses_its_target_exits_1_and_keeps_the_best_gains(tmp_pa
     assert code == 1
     assert "did not meet the target" in capsys.readouterr().err
     assert [e.payload_class for e in load_robot(output).gain_schedule] == ["empty"]
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_the_arm_moves(tmp_path, capsys):
+    folder = tmp_path / "a-folder"
+    folder.mkdir()
+    assert main(["tune", "--joint", "elbow", "--plot", str(folder)]) == 2
+    assert f"--plot {folder}: is a folder, not a file" in capsys.readouterr().err
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert main(["tune", "--joint", "elbow", "--csv", str(blocker / "x.csv")]) == 2
+    assert f"cannot write in {blocker}" in capsys.readouterr().err

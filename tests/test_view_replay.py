@@ -232,6 +232,15 @@ def test_cli_reports_a_bad_recording_without_a_traceback(tmp_path):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.parametrize(("option", "value"), [("--speed", "inf"), ("--speed", "0"),
+                                               ("--from", "nan"), ("--to", "-inf")])  # fmt: skip
+def test_cli_refuses_a_speed_or_time_before_the_view_opens(tmp_path, option, value):
+    _record(tmp_path / "sort-0.tree.jsonl", ticks=6)
+    result = _cli("sort-0", "--no-wait", f"{option}={value}", cwd=tmp_path)
+    assert result.returncode == 2 and f"argument {option}: must be" in result.stderr
+    assert "live view" not in result.stdout
+
+
 def test_a_recorded_mission_run_replays(tmp_path):
     import arborist.mission.run as run
 

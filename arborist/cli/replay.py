@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from arborist.cli.argtypes import finite, positive
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the `replay` subcommand."""
@@ -22,9 +24,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("run", metavar="RUN", nargs="?", help="report path or stem of the run")
     parser.add_argument("--telemetry", metavar="CSV", help="older format: a telemetry CSV file")
     parser.add_argument("--tree", metavar="JSONL", help="older format: a tree log file")
-    parser.add_argument("--speed", type=float, default=1.0, help="x real time (default 1)")
-    parser.add_argument("--from", dest="start_s", type=float, help="start at robot time S (s)")
-    parser.add_argument("--to", dest="end_s", type=float, help="stop at robot time S (s)")
+    parser.add_argument("--speed", type=positive, default=1.0, help="x real time (default 1)")
+    parser.add_argument("--from", dest="start_s", type=finite, help="start at robot time S (s)")
+    parser.add_argument("--to", dest="end_s", type=finite, help="stop at robot time S (s)")
     parser.add_argument("--loop", action="store_true", help="play again and again (Ctrl-C ends)")
     parser.add_argument(
         "--no-wait", action="store_true", help="start at once instead of waiting for a browser"
@@ -48,9 +50,6 @@ def run(args: argparse.Namespace) -> int:
 
     if args.run is None and args.telemetry is None and args.tree is None:
         print("arborist replay: give RUN, or --telemetry and/or --tree", file=sys.stderr)
-        return 2
-    if not (args.speed > 0):
-        print(f"arborist replay: --speed must be > 0, got {args.speed}", file=sys.stderr)
         return 2
     try:
         recording = load_recording(args.run, telemetry=args.telemetry, tree=args.tree)

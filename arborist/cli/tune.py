@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -156,6 +157,8 @@ def run_tune(args: argparse.Namespace) -> int:
     from arborist.tuning import GainScheduleError
 
     try:
+        for option, path in (("--plot", args.plot), ("--csv", args.csv)):
+            _check_writable(option, path)
         description = load_robot(args.robot)
         if args.auto and args.manual:
             return _error("--manual and --auto do not go together")
@@ -168,6 +171,23 @@ def run_tune(args: argparse.Namespace) -> int:
         return _error(str(error), EXIT_ERROR)
     except (RobotDescriptionError, GainScheduleError, ValueError) as error:
         return _error(str(error))
+    except OSError as error:  # a plot or table that could not be written after all
+        return _error(f"{error.filename or ''}: {error.strerror or error}".lstrip(": "))
+
+
+def _check_writable(option: str, path: str | None) -> None:
+    """ValueError if the file an option names cannot be written (checked before anything moves):
+    a folder in its place, or no folder that could hold it."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise ValueError(f"{option} {path}: is a folder, not a file")
+    folder = target.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent  # the folders missing are made when the file is written
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {path}: cannot write in {folder}")
 
 
 def _connect(args: argparse.Namespace, description):

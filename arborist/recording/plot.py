@@ -99,7 +99,7 @@ def plot_run(log: RunLog, path: str | Path, *, title: str | None = None) -> Plot
         f"  ({end:.1f} s robot time{'' if log.complete else ', recording cut short'})"
     )
     fig.suptitle(heading, fontsize=12)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, format="png")  # a PNG whatever the name ends with
     width, height = (round(v) for v in fig.get_size_inches() * DPI)
     boxes = {}
     for name, ax in axes.items():

@@ -139,5 +139,5 @@ def plot_steps(
             ax.set_xlabel("time since step, s")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, format="png")  # a PNG whatever the name ends with
     return path
