@@ -74,6 +74,19 @@ def test_tree_text_and_dot(tmp_path, capsys):
     assert "Sort everything" in text and "Pick and place" in text and "Grasp" in text
     assert main(["tree", SORT, "--format", "dot", "--output", str(tmp_path / "t.dot")]) == 0
     assert "digraph" in (tmp_path / "t.dot").read_text()
+    nested = tmp_path / "new" / "folders" / "t.dot"  # the folders are made
+    assert main(["tree", SORT, "--format", "dot", "--output", str(nested)]) == 0
+    assert "digraph" in nested.read_text()
+
+
+@pytest.mark.parametrize("fmt", ["dot", "png"])
+def test_tree_refuses_an_output_it_cannot_write(tmp_path, capsys, fmt):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    for output, message in ((tmp_path, "is a folder, not a file"),
+                            (blocker / "t.out", f"cannot write in {blocker}")):  # fmt: skip
+        assert main(["tree", SORT, "--format", fmt, "--output", str(output)]) == 2
+        assert f"arborist tree: --output {output}: {message}" in capsys.readouterr().err
 
 
 def test_plugins_lists_types_parameters_and_ports(capsys):

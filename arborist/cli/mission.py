@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from arborist.cli.argtypes import seed
+from arborist.cli.outputs import check_writable
 
 EXIT_INVALID = 2
 EXIT_ERROR = 3
@@ -394,18 +395,32 @@ def _tree(args: argparse.Namespace) -> int:
     if issues:
         _print_issues(issues)
         return EXIT_INVALID
+    output = args.output
+    if args.format == "png" and output is None:
+        output = args.mission.with_suffix(".png")  # beside the mission
+    if output is not None and args.format != "text":
+        try:
+            check_writable("--output", output)
+        except ValueError as error:
+            print(f"arborist tree: {error}", file=sys.stderr)
+            return EXIT_INVALID
+        output.parent.mkdir(parents=True, exist_ok=True)
     root = _built(mission)
     if args.format == "text":
         print(py_trees.display.unicode_tree(root), end="")
         return 0
     graph = _plain_dot(py_trees.display.dot_tree(root), mission.name)
     if args.format == "dot":
-        if args.output:
-            args.output.write_text(graph.to_string(), encoding="utf-8")
-        else:
+        if output is None:
             print(graph.to_string())
+            return 0
+        try:
+            output.write_text(graph.to_string(), encoding="utf-8")
+        except OSError as error:
+            problem = error.strerror or error
+            print(f"arborist tree: cannot write {output}: {problem}", file=sys.stderr)
+            return EXIT_INVALID
         return 0
-    output = args.output or args.mission.with_suffix(".png")  # beside the mission
     try:
         graph.write_png(str(output))
     except (OSError, FileNotFoundError, AssertionError) as error:

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 from pathlib import Path
 
 from arborist.cli.argtypes import finite, positive, seed
+from arborist.cli.outputs import check_writable
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_ERROR = 0, 1, 2, 3
 """The `arborist` command's statuses: the tuning missed (1), the request or a file is wrong (2),
@@ -158,7 +158,7 @@ def run_tune(args: argparse.Namespace) -> int:
 
     try:
         for option, path in (("--plot", args.plot), ("--csv", args.csv)):
-            _check_writable(option, path)
+            check_writable(option, path)
         description = load_robot(args.robot)
         if args.auto and args.manual:
             return _error("--manual and --auto do not go together")
@@ -173,21 +173,6 @@ def run_tune(args: argparse.Namespace) -> int:
         return _error(str(error))
     except OSError as error:  # a plot or table that could not be written after all
         return _error(f"{error.filename or ''}: {error.strerror or error}".lstrip(": "))
-
-
-def _check_writable(option: str, path: str | None) -> None:
-    """ValueError if the file an option names cannot be written (checked before anything moves):
-    a folder in its place, or no folder that could hold it."""
-    if path is None:
-        return
-    target = Path(path)
-    if target.is_dir():
-        raise ValueError(f"{option} {path}: is a folder, not a file")
-    folder = target.parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent  # the folders missing are made when the file is written
-    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
-        raise ValueError(f"{option} {path}: cannot write in {folder}")
 
 
 def _connect(args: argparse.Namespace, description):
