@@ -114,7 +114,7 @@ def test_shipped_calibration_maps_like_the_sim_camera():
 
 
 def test_cli_calibrates_the_sim_and_writes_yaml(tmp_path, capsys):
-    out = tmp_path / "cal.yaml"
+    out = tmp_path / "new-folder" / "cal.yaml"  # made
     assert main(["calibrate", "camera", "--source", "sim", "--output", str(out)]) == 0
     text = capsys.readouterr().out
     assert "reprojection error on the table: rms" in text and "mm" in text
@@ -142,10 +142,9 @@ def test_cli_statuses_say_whose_fault_and_nothing_is_written(tmp_path, capsys):
         assert f"argument {option}:" in capsys.readouterr().err
     assert main([*base, "--source", str(tmp_path / "no-such-video.mp4")]) == 3  # the camera
     assert "arborist calibrate camera:" in capsys.readouterr().err
-    missing = tmp_path / "no-such-folder" / "cal.yaml"
-    assert main(["calibrate", "camera", "-o", str(missing)]) == 2  # where it cannot write
-    assert f"cannot write {missing}" in capsys.readouterr().err
-    assert not out.exists() and not missing.exists()
+    assert main(["calibrate", "camera", "-o", str(tmp_path)]) == 2  # a folder: before the camera
+    assert "is a folder, not a file" in capsys.readouterr().err
+    assert not out.exists()
 
 
 CALIBRATION_TEXT = default_camera_path().with_name("sim_calibration.yaml").read_text()

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from arborist.cli.argtypes import finite, positive, seed
+from arborist.cli.outputs import check_writable
 
 
 def _pattern(text: str) -> tuple[int, int]:
@@ -147,6 +148,7 @@ def run_camera(args: argparse.Namespace) -> int:
 
     world = None
     try:
+        check_writable("--output", args.output)
         board = Checkerboard(
             args.board[0], args.board[1], args.square_mm / 1000.0, args.board_origin,
             math.radians(args.board_yaw_deg),
@@ -160,7 +162,7 @@ def run_camera(args: argparse.Namespace) -> int:
             if known.camera is None:
                 raise CameraError(f"{args.intrinsics}: has no intrinsics")
             matrix, distortion = known.camera.matrix, known.camera.distortion
-    except (VisionError, WorldError, OSError) as error:
+    except (VisionError, WorldError, OSError, ValueError) as error:
         return _fail("camera", str(error), EXIT_INVALID)
     try:
         with open_camera(args.source, world=world, camera_file=args.camera, seed=args.seed) as cam:
@@ -180,6 +182,7 @@ def run_camera(args: argparse.Namespace) -> int:
             )
         return _fail("camera", f"{error}{hint}", EXIT_FAILED)
     try:
+        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
         save_calibration(result, args.output, name=f"calibration of {args.source}")
     except OSError as error:
         problem = error.strerror or error
