@@ -130,3 +130,15 @@ def test_live_terminal_view_draws_the_tree_with_statuses(tmp_path):
     assert result.outcome == "success"
     text = stream.getvalue()
     assert "✔ Sort everything" in text and "Pick and place" in text and "tick 41" in text
+
+
+def test_a_view_host_this_machine_cannot_listen_on_is_refused_before_the_run(tmp_path, capsys):
+    report = tmp_path / "r.json"
+    argv = ["run", SORT, "--device", "mock", "--report", str(report), "--view-host"]
+    assert main([*argv, "203.0.113.7"]) == 2  # another machine's address (TEST-NET-3)
+    assert "this machine cannot listen on 203.0.113.7" in capsys.readouterr().err
+    assert not report.exists()  # refused before anything ran
+    from arborist.cli import build_parser
+
+    parsed = build_parser(argv).parse_args([*argv, "127.0.0.1"])
+    assert parsed.view_host == "127.0.0.1"

@@ -39,3 +39,27 @@ def seed(text: str) -> int:
     if not 0 <= value <= MAX_SEED:
         raise argparse.ArgumentTypeError(f"must be between 0 and {MAX_SEED}, got {text}")
     return value
+
+
+def listen_host(text: str) -> str:
+    """A host name or address this machine can listen on (tried by binding a socket to it, port
+    0, and closing it): a typo or another machine's address is refused here, at once, instead of
+    the live view's server failing to start later."""
+    import socket
+
+    try:
+        found = socket.getaddrinfo(text, 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except (OSError, UnicodeError) as error:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a host name or address here ({getattr(error, 'strerror', error)})"
+        ) from None
+    problem: OSError | None = None
+    for family, kind, proto, _, address in found:
+        with socket.socket(family, kind, proto) as probe:
+            try:
+                probe.bind(address)
+                return text
+            except OSError as error:
+                problem = error
+    reason = problem.strerror if problem is not None else "no address"
+    raise argparse.ArgumentTypeError(f"this machine cannot listen on {text} ({reason})")

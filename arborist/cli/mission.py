@@ -14,7 +14,7 @@ import os
 import sys
 from pathlib import Path
 
-from arborist.cli.argtypes import seed
+from arborist.cli.argtypes import listen_host, seed
 from arborist.cli.outputs import check_writable
 
 EXIT_INVALID = 2
@@ -122,6 +122,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--view-host",
         metavar="HOST",
+        type=listen_host,
         help="address the live view's web server listens on (default 127.0.0.1, this machine "
         "only; 0.0.0.0 shows the cell to anyone who can reach this machine)",
     )
