@@ -16,6 +16,7 @@ from __future__ import annotations
 import errno
 import math
 import os
+import re
 import stat
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -439,6 +440,20 @@ def _count_events(events: Any, file: str, max_depth: int, max_values: int) -> No
             # an alias to an open or unknown anchor: the composer reports it
 
 
+_EXPONENT_TEXT = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
+def number_text_hint(value: Any) -> str:
+    """' (YAML reads 1e-3 as text: write 1.0e-3)' for text that is a number in exponent form
+    YAML 1.1 does not read as one (it needs a dot and a signed exponent), else ''."""
+    if not isinstance(value, str) or not _EXPONENT_TEXT.fullmatch(value.strip()):
+        return ""
+    mantissa, _, exponent = value.strip().replace("E", "e").partition("e")
+    mantissa = mantissa if "." in mantissa else f"{mantissa}.0"
+    exponent = exponent if exponent[0] in "+-" else f"+{exponent}"
+    return f" (YAML reads {value.strip()} as text: write {mantissa}e{exponent})"
+
+
 @dataclass(frozen=True)
 class NumberMessages:
     """How `FieldReader.number` words its complaints.
@@ -526,7 +541,7 @@ class FieldReader(Generic[E]):
         where = (*path, key)
         words = self.messages
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(where, words.not_number.format(value=value))
+            raise self.fail(where, words.not_number.format(value=value) + number_text_hint(value))
         try:
             number = float(value)
         except OverflowError:  # an integer literal too large for a float

@@ -15,6 +15,8 @@ import typing
 from collections.abc import Sequence
 from typing import Any
 
+from arborist.yamlsource import number_text_hint
+
 KEY_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 SCOPED_KEY_PATTERN = re.compile(r"^/[A-Za-z_][A-Za-z0-9_]*-[0-9]+/[A-Za-z_][A-Za-z0-9_]*$")
 """A subtree call's own key as the builder names it: /<subtree>-<call number>/<key>."""
@@ -74,7 +76,7 @@ def check_type(kind: Any, value: Any) -> tuple[Any, str | None]:
         return dict(value), None
     if kind is float:
         if not _is_number(value):
-            return value, f"expected a number, got {_describe(value)}"
+            return value, f"expected a number, got {_describe(value)}{number_text_hint(value)}"
         try:
             number = float(value)
         except OverflowError:  # an integer too large for a float
@@ -84,7 +86,10 @@ def check_type(kind: Any, value: Any) -> tuple[Any, str | None]:
         return number, None
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            return value, f"expected a whole number, got {_describe(value)}"
+            return (
+                value,
+                f"expected a whole number, got {_describe(value)}{number_text_hint(value)}",
+            )
         return value, None
     if kind is bool:
         if not isinstance(value, bool):

@@ -11,6 +11,7 @@ from arborist.yamlsource import (
     FINITE_NUMBER_MESSAGES,
     FieldReader,
     YamlSyntaxError,
+    number_text_hint,
     parse_yaml,
 )
 
@@ -155,3 +156,36 @@ def test_an_integer_too_large_for_a_float_is_a_field_error():
         assert "joints[2].link_mass_kg" in str(error) and "finite" in str(error)
     else:
         raise AssertionError("a 401-digit link mass was accepted")
+
+
+@given(
+    st.sampled_from(["", "-", "+"]),
+    st.integers(0, 999),
+    st.sampled_from(["", ".", ".5", ".25"]),
+    st.sampled_from(["e", "E"]),
+    st.sampled_from(["", "-", "+"]),
+    st.integers(0, 30),
+)
+def test_exponent_text_yaml_reads_as_text_gets_a_spelling_it_reads_as_the_number(
+    sign, whole, fraction, e, exponent_sign, exponent
+):
+    text = f"{sign}{whole}{fraction}{e}{exponent_sign}{exponent}"
+    value = yaml.safe_load(text)
+    hint = number_text_hint(value)
+    if isinstance(value, float):
+        assert hint == ""  # YAML read it as the number: nothing to say
+        return
+    assert value == text and hint.startswith(f" (YAML reads {text} as text: write ")
+    suggested = hint.removeprefix(f" (YAML reads {text} as text: write ").removesuffix(")")
+    assert yaml.safe_load(suggested) == pytest.approx(float(text))
+
+
+def test_a_mission_number_in_exponent_form_says_how_to_write_it():
+    from arborist.behaviours.params import check_type
+
+    assert number_text_hint("1e-3") == " (YAML reads 1e-3 as text: write 1.0e-3)"
+    assert check_type(float, "1e-3")[1] == (
+        "expected a number, got str '1e-3' (YAML reads 1e-3 as text: write 1.0e-3)"
+    )
+    for not_a_number in ("e3", "1e", "fast", 1e-3, None):
+        assert number_text_hint(not_a_number) == ""

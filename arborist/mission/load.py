@@ -19,7 +19,7 @@ from arborist.mission.parse import parse_node
 from arborist.mission.registry import CLAIMABLE_KEYS, CORE_KEYS, Registry, default_registry
 from arborist.mission.types import NodeSpec
 from arborist.robot import RobotDescription, RobotDescriptionError, load_robot, resolve_robot_path
-from arborist.yamlsource import Locations, Mark, YamlSyntaxError, load_yaml
+from arborist.yamlsource import Locations, Mark, YamlSyntaxError, load_yaml, number_text_hint
 
 DEVICES = ("sim", "mock", "hid")
 DEFAULT_RATE_HZ = 50.0
@@ -228,7 +228,8 @@ def _number(source, key, default, errors, *, minimum: float, maximum: float, uni
             number = math.inf
     if not math.isfinite(number):
         shown = repr(value) if not isinstance(value, int) else f"{str(value)[:20]}..."
-        errors.add(source.mark(key), f"{key}: expected a finite number, got {shown}")
+        hint = number_text_hint(value)
+        errors.add(source.mark(key), f"{key}: expected a finite number, got {shown}{hint}")
         return default
     low_ok = number > minimum if minimum == 0 else number >= minimum
     if not low_ok or number > maximum:

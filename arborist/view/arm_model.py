@@ -28,7 +28,13 @@ from typing import Any
 import numpy as np
 
 from arborist.robot import RobotDescription
-from arborist.yamlsource import Locations, YamlSyntaxError, format_path, load_yaml
+from arborist.yamlsource import (
+    Locations,
+    YamlSyntaxError,
+    format_path,
+    load_yaml,
+    number_text_hint,
+)
 
 MESH_FORMATS = {".stl": "stl", ".obj": "obj", ".dae": "dae"}
 _MESH_KEYS = {"file", "scale", "origin_m", "rpy_deg", "colour"}
@@ -332,7 +338,8 @@ def _parse_mesh(
 
 def _number(value: Any, locations: Locations, path: tuple) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise _fail(locations, path, f"expected a finite number, got {value!r}")
+        hint = number_text_hint(value)
+        raise _fail(locations, path, f"expected a finite number, got {value!r}{hint}")
     return float(value)
 
 

@@ -29,7 +29,7 @@ import numpy as np
 from arborist.world.loader import parse_world
 from arborist.world.model import Bin, World, WorldError, WorldObject
 from arborist.world.placement import Reachable
-from arborist.yamlsource import Locations, YamlSyntaxError, load_yaml
+from arborist.yamlsource import Locations, YamlSyntaxError, load_yaml, number_text_hint
 
 __all__ = ["FAULT_KINDS", "Cell", "CellEvent", "Fault", "load_cell_world", "parse_faults"]
 
@@ -81,7 +81,9 @@ class CellEvent:
 
 def _number(value: Any, where: str, *, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise WorldError(f"{where}: expected a finite number, got {value!r}")
+        raise WorldError(
+            f"{where}: expected a finite number, got {value!r}{number_text_hint(value)}"
+        )
     if positive and value <= 0:
         raise WorldError(f"{where}: must be > 0, got {value}")
     return float(value)
