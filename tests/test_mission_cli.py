@@ -142,3 +142,15 @@ def test_a_view_host_this_machine_cannot_listen_on_is_refused_before_the_run(tmp
 
     parsed = build_parser(argv).parse_args([*argv, "127.0.0.1"])
     assert parsed.view_host == "127.0.0.1"
+
+
+def test_a_view_host_setting_this_machine_cannot_listen_on_is_refused_too(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setenv("ARBORIST_VIEW_HOST", "203.0.113.7")
+    monkeypatch.delenv("ARBORIST_NO_VIEW", raising=False)
+    report = tmp_path / "r.json"
+    assert main(["run", SORT, "--device", "mock", "--report", str(report)]) == 2
+    err = capsys.readouterr().err
+    assert "the setting ARBORIST_VIEW_HOST: this machine cannot listen on 203.0.113.7" in err
+    assert not report.exists()

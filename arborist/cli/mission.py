@@ -260,6 +260,10 @@ def _built(mission):
 def _run(args: argparse.Namespace) -> int:
     from arborist import signals
 
+    problem = _view_host_setting_problem(args)
+    if problem:
+        print(f"arborist run: {problem}", file=sys.stderr)
+        return EXIT_INVALID
     # Imports and installed plugins load with signals held: an import cut short by an exception
     # breaks its C extension for good, and the report still has to be written afterwards.
     with signals.deferred():
@@ -302,6 +306,21 @@ def _hold_view(hold, seconds: float) -> None:
         hold.release()
         if not signals.is_signal(error):
             raise
+
+
+def _view_host_setting_problem(args: argparse.Namespace) -> str | None:
+    """What is wrong with ARBORIST_VIEW_HOST, when the view is on and --view-host not given
+    (--view-host itself is checked as it is parsed), else None."""
+    from arborist.view.backend import VIEW_HOST_ENV
+
+    host = os.environ.get(VIEW_HOST_ENV, "").strip()
+    if args.view_host or not host or not view_wanted(args.view):
+        return None
+    try:
+        listen_host(host)
+    except argparse.ArgumentTypeError as error:
+        return f"the setting {VIEW_HOST_ENV}: {error}"
+    return None
 
 
 def _run_mission(args: argparse.Namespace, registry, terminal):
