@@ -160,6 +160,10 @@ def test_the_cli_exports_and_plots_and_refuses_an_empty_recording(sort_run, tmp_
                          capture_output=True, text=True, timeout=120)  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "telemetry.csv").is_file()
+    out = subprocess.run([*run, "export", str(sort_run.report_path), "--csv",
+                          str(tmp_path / "telemetry.csv")], capture_output=True, text=True,
+                         timeout=120)  # fmt: skip
+    assert out.returncode == 2 and "is a file; give a folder" in out.stderr
     _empty_recording(tmp_path / "empty.mcap")
     for command in (["export", "--csv", str(tmp_path / "x")], ["plot"]):
         out = subprocess.run([*run, command[0], str(tmp_path / "empty.mcap"), *command[1:]],

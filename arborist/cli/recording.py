@@ -59,6 +59,9 @@ def _load(command: str, run: str):
 def _export(args: argparse.Namespace) -> int:
     from arborist.recording.export import export_csv
 
+    if args.csv.exists() and not args.csv.is_dir():
+        print(f"arborist export: --csv {args.csv}: is a file; give a folder", file=sys.stderr)
+        return EXIT_BAD_RUN
     log = _load("export", args.run)
     if log is None:
         return EXIT_BAD_RUN
