@@ -260,10 +260,6 @@ def _built(mission):
 def _run(args: argparse.Namespace) -> int:
     from arborist import signals
 
-    problem = _view_host_setting_problem(args)
-    if problem:
-        print(f"arborist run: {problem}", file=sys.stderr)
-        return EXIT_INVALID
     # Imports and installed plugins load with signals held: an import cut short by an exception
     # breaks its C extension for good, and the report still has to be written afterwards.
     with signals.deferred():
@@ -277,6 +273,10 @@ def _run(args: argparse.Namespace) -> int:
     with ViewHold() as hold:
         try:
             signals.check()
+            problem = _view_host_setting_problem(args)  # here a signal still gets its report
+            if problem:
+                print(f"arborist run: {problem}", file=sys.stderr)
+                return EXIT_INVALID
             _warn_problems(registry)
             result = _run_mission(args, registry, TerminalView())
         except BaseException as error:  # a signal before the run began: its report all the same
