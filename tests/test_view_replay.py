@@ -241,6 +241,15 @@ def test_cli_refuses_a_speed_or_time_before_the_view_opens(tmp_path, option, val
     assert "live view" not in result.stdout
 
 
+def test_cli_refuses_a_view_host_setting_it_cannot_listen_on(tmp_path, monkeypatch):
+    _record(tmp_path / "sort-0.tree.jsonl", ticks=6)
+    monkeypatch.setenv("ARBORIST_VIEW_HOST", "203.0.113.7")  # another machine's (TEST-NET-3)
+    result = _cli("sort-0", "--no-wait", cwd=tmp_path)
+    assert result.returncode == 2
+    assert "the setting ARBORIST_VIEW_HOST: this machine cannot listen on" in result.stderr
+    assert "live view" not in result.stdout
+
+
 def test_a_recorded_mission_run_replays(tmp_path):
     import arborist.mission.run as run
 

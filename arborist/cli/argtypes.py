@@ -63,3 +63,20 @@ def listen_host(text: str) -> str:
                 problem = error
     reason = problem.strerror if problem is not None else "no address"
     raise argparse.ArgumentTypeError(f"this machine cannot listen on {text} ({reason})")
+
+
+def view_host_setting_problem() -> str | None:
+    """What is wrong with the ARBORIST_VIEW_HOST setting (see listen_host), or None if it is
+    unset or this machine can listen on it."""
+    import os
+
+    from arborist.view.backend import VIEW_HOST_ENV
+
+    host = os.environ.get(VIEW_HOST_ENV, "").strip()
+    if not host:
+        return None
+    try:
+        listen_host(host)
+    except argparse.ArgumentTypeError as error:
+        return f"the setting {VIEW_HOST_ENV}: {error}"
+    return None

@@ -14,7 +14,7 @@ import os
 import sys
 from pathlib import Path
 
-from arborist.cli.argtypes import listen_host, seed
+from arborist.cli.argtypes import listen_host, seed, view_host_setting_problem
 from arborist.cli.outputs import check_writable
 
 EXIT_INVALID = 2
@@ -273,7 +273,9 @@ def _run(args: argparse.Namespace) -> int:
     with ViewHold() as hold:
         try:
             signals.check()
-            problem = _view_host_setting_problem(args)  # here a signal still gets its report
+            # here a signal still gets its report; --view-host was checked as it was parsed
+            check_setting = not args.view_host and view_wanted(args.view)
+            problem = view_host_setting_problem() if check_setting else None
             if problem:
                 print(f"arborist run: {problem}", file=sys.stderr)
                 return EXIT_INVALID
@@ -306,21 +308,6 @@ def _hold_view(hold, seconds: float) -> None:
         hold.release()
         if not signals.is_signal(error):
             raise
-
-
-def _view_host_setting_problem(args: argparse.Namespace) -> str | None:
-    """What is wrong with ARBORIST_VIEW_HOST, when the view is on and --view-host not given
-    (--view-host itself is checked as it is parsed), else None."""
-    from arborist.view.backend import VIEW_HOST_ENV
-
-    host = os.environ.get(VIEW_HOST_ENV, "").strip()
-    if args.view_host or not host or not view_wanted(args.view):
-        return None
-    try:
-        listen_host(host)
-    except argparse.ArgumentTypeError as error:
-        return f"the setting {VIEW_HOST_ENV}: {error}"
-    return None
 
 
 def _run_mission(args: argparse.Namespace, registry, terminal):

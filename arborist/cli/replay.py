@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from arborist.cli.argtypes import finite, positive
+from arborist.cli.argtypes import finite, positive, view_host_setting_problem
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -57,6 +57,10 @@ def run(args: argparse.Namespace) -> int:
         world = _load_world(args.world) if args.world else None
     except (ReplayError, RobotDescriptionError, ValueError) as error:
         print(f"arborist replay: {error}", file=sys.stderr)
+        return 2
+    problem = view_host_setting_problem()
+    if problem:
+        print(f"arborist replay: {problem}", file=sys.stderr)
         return 2
     if recording.empty:
         where = args.run or args.telemetry or args.tree
