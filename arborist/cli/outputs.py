@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 
 
-def check_writable(option: str, path: str | None) -> None:
+def check_writable(option: str, path: str | Path | None) -> None:
     """ValueError if the file an option names cannot be written: a folder in its place, or no
     folder that could hold it (the missing folders are made when it is written). Checked first,
     so that a bad path stops the command before the arm moves or the work is done."""
