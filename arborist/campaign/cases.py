@@ -221,13 +221,13 @@ class CampaignSpec:
 
     def _check_size(self) -> None:
         """CampaignError if the campaign holds more than MAX_CASES cases."""
-        per_seed = len(self.worlds) * (self._grid_size() if self.sample is None else self.sample)
-        total = len(self.seeds) * per_seed
+        settings = self._grid_size() if self.sample is None else self.sample
+        total = len(self.seeds) * len(self.worlds) * settings
         if total > MAX_CASES:
             raise CampaignError(
-                f"{len(self.seeds)} seeds x {len(self.worlds)} worlds x "
-                f"{per_seed // max(len(self.worlds), 1)} settings = {total} cases; a campaign "
-                f"runs at most {MAX_CASES} (fewer seeds, values or a --sample)"
+                f"{len(self.seeds)} seeds x {len(self.worlds)} worlds x {settings} settings = "
+                f"{total} cases; a campaign runs at most {MAX_CASES} (fewer seeds, values or a "
+                "--sample)"
             )
 
     def _check_worlds(self) -> None:

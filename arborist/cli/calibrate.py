@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from arborist.cli import EXIT_ERROR, EXIT_FAILURE, EXIT_USAGE
 from arborist.cli.argtypes import finite, positive, seed
 from arborist.cli.outputs import check_writable
 
@@ -163,14 +164,14 @@ def run_camera(args: argparse.Namespace) -> int:
                 raise CameraError(f"{args.intrinsics}: has no intrinsics")
             matrix, distortion = known.camera.matrix, known.camera.distortion
     except (VisionError, WorldError, OSError, ValueError) as error:
-        return _fail("camera", str(error), EXIT_INVALID)
+        return _fail("camera", str(error), EXIT_USAGE)
     try:
         with open_camera(args.source, world=world, camera_file=args.camera, seed=args.seed) as cam:
             frame = cam.read()
     except CameraError as error:
-        return _fail("camera", str(error), EXIT_DEVICE)
+        return _fail("camera", str(error), EXIT_ERROR)
     except (VisionError, WorldError, OSError) as error:  # e.g. a bad --camera file
-        return _fail("camera", str(error), EXIT_INVALID)
+        return _fail("camera", str(error), EXIT_USAGE)
     try:
         result = calibrate(frame, board, matrix=matrix, distortion=distortion)
     except VisionError as error:
@@ -180,13 +181,13 @@ def run_camera(args: argparse.Namespace) -> int:
                 f"; the world {args.world} puts {len(world.objects)} objects on the table, which "
                 "can hide the board's corners: calibrate with the empty world (leave out --world)"
             )
-        return _fail("camera", f"{error}{hint}", EXIT_FAILED)
+        return _fail("camera", f"{error}{hint}", EXIT_FAILURE)
     try:
         Path(args.output).parent.mkdir(parents=True, exist_ok=True)
         save_calibration(result, args.output, name=f"calibration of {args.source}")
     except OSError as error:
         problem = error.strerror or error
-        return _fail("camera", f"cannot write {args.output}: {problem}", EXIT_INVALID)
+        return _fail("camera", f"cannot write {args.output}: {problem}", EXIT_USAGE)
     cam_pos = result.camera.position_m if result.camera is not None else None
     print(f"board {board.columns}x{board.rows} found; intrinsics "
           f"{'given' if result.intrinsics_given else 'estimated'}")  # fmt: skip
@@ -198,11 +199,6 @@ def run_camera(args: argparse.Namespace) -> int:
           f"max {result.max_error_mm:.3f} mm")  # fmt: skip
     print(f"wrote {args.output}")
     return 0
-
-
-EXIT_FAILED, EXIT_INVALID, EXIT_DEVICE = 1, 2, 3
-"""The `arborist` command's statuses: the calibration did not succeed (1), an option or a file is
-wrong (2), the device failed (3)."""
 
 
 def _fail(command: str, message: str, status: int) -> int:
@@ -247,9 +243,9 @@ def run_arm(args: argparse.Namespace) -> int:
     try:
         robot, path = open_with_copy(args, create=True)
     except DeviceError as error:
-        return _fail("arm", str(error), EXIT_DEVICE)
+        return _fail("arm", str(error), EXIT_ERROR)
     except (DescriptionFileError, ValueError) as error:
-        return _fail("arm", str(error), EXIT_INVALID)
+        return _fail("arm", str(error), EXIT_USAGE)
     try:
         with robot:
             _wait_for_pose(robot, args)
@@ -263,11 +259,11 @@ def run_arm(args: argparse.Namespace) -> int:
                 write_fields(path, {("calibration",): {"home_offset_ticks": offsets,
                                                        "date": today}})  # fmt: skip
     except DeviceError as error:
-        return _fail("arm", str(error), EXIT_DEVICE)
+        return _fail("arm", str(error), EXIT_ERROR)
     except CalibrationError as error:  # e.g. the arm is away from the calibration pose
-        return _fail("arm", str(error), EXIT_FAILED)
+        return _fail("arm", str(error), EXIT_FAILURE)
     except DescriptionFileError as error:
-        return _fail("arm", str(error), EXIT_INVALID)
+        return _fail("arm", str(error), EXIT_USAGE)
     print(f"arm {robot.serial}: home offsets {offsets} ticks "
           f"(spread while averaging {result.spread_ticks.round(1).tolist()} ticks)")  # fmt: skip
     print(f"the pose reads {[round(math.degrees(v), 3) for v in result.reading_rad]} deg")
@@ -339,9 +335,9 @@ def run_load_cells(args: argparse.Namespace) -> int:
         classes, rate_hz = _weight_classes(args.mission) if args.mission else ({}, 100.0)
         robot, path = open_with_copy(args, create=False)
     except DeviceError as error:
-        return _fail("load-cells", str(error), EXIT_DEVICE)
+        return _fail("load-cells", str(error), EXIT_ERROR)
     except (DescriptionFileError, LoadCellCalibrationError, ValueError) as error:
-        return _fail("load-cells", str(error), EXIT_INVALID)  # the masses, options or files
+        return _fail("load-cells", str(error), EXIT_USAGE)  # the masses, options or files
     try:
         with robot:
             if not robot.status().calibrated:
@@ -383,11 +379,11 @@ def run_load_cells(args: argparse.Namespace) -> int:
                 )
             write_fields(path, values, notes)
     except (DeviceError, MoveError) as error:
-        return _fail("load-cells", str(error), EXIT_DEVICE)
+        return _fail("load-cells", str(error), EXIT_ERROR)
     except LoadCellCalibrationError as error:  # e.g. a cell that does not feel the load
-        return _fail("load-cells", str(error), EXIT_FAILED)
+        return _fail("load-cells", str(error), EXIT_FAILURE)
     except DescriptionFileError as error:
-        return _fail("load-cells", str(error), EXIT_INVALID)
+        return _fail("load-cells", str(error), EXIT_USAGE)
     names = [j.name for j in robot.description.joints]
     print(f"{'joint':10} {'offset counts':>18} {'scale N·m/count':>26} {'noise counts':>13}")
     for name, fit in zip(names, fits, strict=True):

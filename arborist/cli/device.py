@@ -10,6 +10,7 @@ import sys
 import time
 from typing import Any
 
+from arborist.cli import EXIT_ERROR, EXIT_USAGE
 from arborist.cli.argtypes import positive, seed
 
 SIM_FAULTS = {
@@ -173,7 +174,7 @@ def _list(args: argparse.Namespace) -> int:
         devices = list_hid_devices()
     except DeviceError as error:  # e.g. hidapi missing or refused
         print(f"arborist device list: {error}", file=sys.stderr)
-        return 3
+        return EXIT_ERROR
     spec = CODEC.spec
     if not devices:
         print(f"no HID device {spec.vid:04x}:{spec.pid:04x} found (see docs/hardware.md)")
@@ -239,7 +240,7 @@ def _status(args: argparse.Namespace) -> int:
         robot = connect(args.device, args.robot, seed=args.seed, **options)
     except (DeviceError, RobotDescriptionError) as error:
         print(f"arborist device status: {error}", file=sys.stderr)
-        return 3 if isinstance(error, DeviceError) else 2
+        return EXIT_ERROR if isinstance(error, DeviceError) else EXIT_USAGE
     try:
         with robot:
             if not args.watch:
@@ -259,4 +260,4 @@ def _status(args: argparse.Namespace) -> int:
             return 0
     except DeviceError as error:
         print(f"\narborist device status: {error}", file=sys.stderr)
-        return 3
+        return EXIT_ERROR

@@ -8,12 +8,9 @@ import math
 import sys
 from pathlib import Path
 
+from arborist.cli import EXIT_ERROR, EXIT_FAILURE, EXIT_OK, EXIT_USAGE
 from arborist.cli.argtypes import finite, positive, seed
 from arborist.cli.outputs import check_writable
-
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_ERROR = 0, 1, 2, 3
-"""The `arborist` command's statuses: the tuning missed (1), the request or a file is wrong (2),
-the device failed (3)."""
 
 
 def _gains(text: str):

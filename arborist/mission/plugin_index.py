@@ -89,15 +89,12 @@ def _read(path: Path) -> list[dict[str, Any]]:
 
 
 def _well_formed(entry: Any) -> bool:
-    found = entry.get("entry_points") if isinstance(entry, dict) else None
-    return (
-        isinstance(entry, dict)
-        and isinstance(entry.get("key"), str)
-        and isinstance(found, list)
-        and all(
-            isinstance(pair, list) and len(pair) == 2 and all(isinstance(s, str) for s in pair)
-            for pair in found
-        )
+    if not isinstance(entry, dict) or not isinstance(entry.get("key"), str):
+        return False
+    found = entry.get("entry_points")
+    return isinstance(found, list) and all(
+        isinstance(pair, list) and len(pair) == 2 and all(isinstance(s, str) for s in pair)
+        for pair in found
     )
 
 

@@ -15,7 +15,7 @@ written in every case but the last two of these: a run's report is its own, what
 from __future__ import annotations
 
 import traceback
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -200,6 +200,13 @@ def _watch_stops(node: py_trees.behaviour.Behaviour, stopped: list) -> None:
     node.stop = stop  # type: ignore[method-assign]
 
 
+def _kept(nodes: Iterator[Any], into: list[Any]) -> Iterator[Any]:
+    """The nodes, each also appended to `into` as it passes."""
+    for node in nodes:
+        into.append(node)
+        yield node
+
+
 def _describe(node: py_trees.behaviour.Behaviour) -> str:
     kind = getattr(node, "arborist_type", type(node).__name__)
     mark = getattr(node, "arborist_mark", "")
@@ -275,20 +282,14 @@ class Runner:
         tally, slot, failure = self._tally, _SLOT, Status.FAILURE
         observers = self.observers
         visited: list[py_trees.behaviour.Behaviour] = []
+        ticked = self.root.tick()
         if observers:  # they are told what changed: keep the nodes ticked
-            add = visited.append
-            for node in self.root.tick():
-                status = node.status
-                tally[node][slot[id(status)]] += 1
-                if status is failure and not node.children:
-                    self.last_failed_leaf = node
-                add(node)
-        else:
-            for node in self.root.tick():
-                status = node.status
-                tally[node][slot[id(status)]] += 1
-                if status is failure and not node.children:
-                    self.last_failed_leaf = node
+            ticked = _kept(ticked, visited)
+        for node in ticked:
+            status = node.status
+            tally[node][slot[id(status)]] += 1
+            if status is failure and not node.children:
+                self.last_failed_leaf = node
         self.ticks += 1
         if observers:
             snapshot = TickSnapshot(
