@@ -12,10 +12,10 @@ Units: joint angles in rad, positions in m, velocities in rad/s and m/s, torques
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+import msgspec
 import numpy as np
 
 from arborist.robot import RobotDescription, load_robot
@@ -59,8 +59,7 @@ class KinematicStructureError(ValueError):
     """The robot description is not a base-yaw plus two-parallel-pitch-joint arm."""
 
 
-@dataclass(frozen=True)
-class IKResult:
+class IKResult(msgspec.Struct, frozen=True):
     """Result of `Arm.ik_numeric`: per target the joint angles and how the solver converged.
 
     For a single target the fields are scalars (q has shape (3,)); for a batch they are arrays

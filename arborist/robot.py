@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import datetime
 import math
-from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 
 from arborist.yamlsource import FieldReader, Locations, YamlSyntaxError, load_yaml
@@ -29,8 +29,7 @@ _Reader = FieldReader[RobotDescriptionError]
 """Typed field access raising RobotDescriptionError (see `FieldReader`)."""
 
 
-@dataclass(frozen=True)
-class LoadCell:
+class LoadCell(msgspec.Struct, frozen=True):
     """Joint torque sensor: torque_nm = (raw_counts - offset_counts) * scale_nm_per_count."""
 
     offset_counts: float
@@ -38,8 +37,7 @@ class LoadCell:
     noise_counts: float
 
 
-@dataclass(frozen=True)
-class Gains:
+class Gains(msgspec.Struct, frozen=True):
     """PID gains on joint angle giving the servo command u in [-1, 1] (-1 = 1.3 ms, 0 = stop,
     +1 = 1.7 ms): kp in 1/rad, ki in 1/(rad·s), kd in s/rad."""
 
@@ -48,8 +46,7 @@ class Gains:
     kd: float
 
 
-@dataclass(frozen=True)
-class GainScheduleEntry:
+class GainScheduleEntry(msgspec.Struct, frozen=True):
     """PID gains for one payload class, one `Gains` per joint.
 
     The entry applies while the held mass is at most `max_payload_g` (grams) and above the previous
@@ -61,8 +58,7 @@ class GainScheduleEntry:
     gains: tuple[Gains, ...]
 
 
-@dataclass(frozen=True)
-class Drive:
+class Drive(msgspec.Struct, frozen=True):
     """The joint servos' pulse contract and supply (shared by all joints).
 
     The firmware's servo command u in [-1, 1] maps to a pulse width: 0 is `stop_pulse_us`,
@@ -77,8 +73,7 @@ class Drive:
     """Outputs closer than this to stop (but not at it) are pushed out to it, µs."""
 
 
-@dataclass(frozen=True)
-class Servo:
+class Servo(msgspec.Struct, frozen=True):
     """A continuous-rotation hobby servo as a voltage-driven geared DC motor, at its horn.
 
     `stall_torque_nm` (N·m) and `no_load_speed_rad_s` (rad/s) hold at `rated_v`; both scale with
@@ -93,8 +88,7 @@ class Servo:
     full_drive_us: float
 
 
-@dataclass(frozen=True)
-class Gear:
+class Gear(msgspec.Struct, frozen=True):
     """The gear pair between servo and joint (teeth counts); ratio = joint_teeth / servo_teeth."""
 
     servo_teeth: int
@@ -106,8 +100,7 @@ class Gear:
         return self.joint_teeth / self.servo_teeth
 
 
-@dataclass(frozen=True)
-class Joint:
+class Joint(msgspec.Struct, frozen=True):
     """One revolute joint and the link it moves, in SI units."""
 
     name: str
@@ -157,8 +150,7 @@ GRIPPER_FEEDBACK = ("none", "opening_sensor")
 """What the board can sense of the jaw: nothing (the real arm), or an added opening sensor."""
 
 
-@dataclass(frozen=True)
-class Gripper:
+class Gripper(msgspec.Struct, frozen=True):
     """Gripper jaw opening range (m), full open-to-close travel time (s), its servo's pulses."""
 
     max_opening_m: float
@@ -170,8 +162,7 @@ class Gripper:
     """One of GRIPPER_FEEDBACK: "none" means the reported opening is only the last command."""
 
 
-@dataclass(frozen=True)
-class Calibration:
+class Calibration(msgspec.Struct, frozen=True):
     """An arm's home offsets as `arborist calibrate arm` wrote them into the user's description.
 
     `home_offset_ticks` are the raw encoder readings (ticks, 0..ticks_per_rev) at the
@@ -182,8 +173,7 @@ class Calibration:
     date: str
 
 
-@dataclass(frozen=True)
-class FirmwareSettings:
+class FirmwareSettings(msgspec.Struct, frozen=True):
     """Defaults the firmware is built with and the host may change at run time."""
 
     control_rate_hz: int
@@ -192,8 +182,7 @@ class FirmwareSettings:
     gravity_compensation: bool
 
 
-@dataclass(frozen=True)
-class RobotDescription:
+class RobotDescription(msgspec.Struct, frozen=True):
     """A whole robot description, validated and in SI units."""
 
     name: str

@@ -12,8 +12,8 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 
+import msgspec
 import numpy as np
 
 from arborist.kinematics import Arm
@@ -23,8 +23,7 @@ class WeighingError(ValueError):
     """The torques cannot give a mass: a singular pose, a bad tare or a bad class table."""
 
 
-@dataclass(frozen=True)
-class Weight:
+class Weight(msgspec.Struct, frozen=True):
     """A mass estimate: grams, the tool force it came from (N, base frame) and the class name."""
 
     mass_g: float

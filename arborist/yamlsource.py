@@ -18,18 +18,17 @@ import math
 import os
 import re
 import stat
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
+import msgspec
 import yaml
 
 Path_ = tuple[str | int, ...]
 E = TypeVar("E", bound=Exception)
 
 
-@dataclass(frozen=True)
-class Mark:
+class Mark(msgspec.Struct, frozen=True):
     """A position in a source file; line and column are 1-based, as editors show them."""
 
     file: str
@@ -40,12 +39,11 @@ class Mark:
         return f"{self.file}:{self.line}:{self.column}"
 
 
-@dataclass
-class Locations:
+class Locations(msgspec.Struct):
     """Where each value of a loaded document stands in its file."""
 
     file: str
-    marks: dict[Path_, Mark] = field(default_factory=dict)
+    marks: dict[Path_, Mark] = msgspec.field(default_factory=dict)
 
     def of(self, path: Path_) -> Mark:
         """The mark of `path`, or of its nearest ancestor that has one."""
@@ -454,8 +452,7 @@ def number_text_hint(value: Any) -> str:
     return f" (YAML reads {value.strip()} as text: write {mantissa}e{exponent})"
 
 
-@dataclass(frozen=True)
-class NumberMessages:
+class NumberMessages(msgspec.Struct, frozen=True):
     """How `FieldReader.number` words its complaints.
 
     The templates are formatted with `value` (as written in the file), `number` (as a float) and

@@ -13,8 +13,8 @@ child (arborist.behaviours.failures.latest_failure); a code with no entry fails 
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass
 
+import msgspec
 import py_trees
 from arborist.behaviours.failures import latest_failure
 from py_trees.common import Status
@@ -22,8 +22,7 @@ from py_trees.common import Status
 RETRY, SKIP, FAIL, RUN = "retry", "skip", "fail", "run"
 
 
-@dataclass(frozen=True)
-class Action:
+class Action(msgspec.Struct, frozen=True):
     """What a code leads to: retry (up to `times` more tries), skip (succeed), fail, or run
     handler number `handler` (its outcome is the recover's outcome)."""
 

@@ -17,6 +17,7 @@ import argparse
 import math
 import time
 
+import msgspec
 import numpy as np
 
 from arborist.drivers.homing import connect_homed
@@ -104,7 +105,7 @@ def main() -> None:
         f"({1000 * tuned_s / runs:.0f} ms each); all targets met: {schedule.all_met}"
     )
 
-    tuned = RobotDescription(**{**description.__dict__, "gain_schedule": tuple(schedule.entries)})
+    tuned = msgspec.structs.replace(description, gain_schedule=tuple(schedule.entries))
     default_gains = tuple(
         np.array([getattr(j.gains, k) for j in description.joints]) for k in ("kp", "ki", "kd")
     )

@@ -16,10 +16,10 @@ so the figures are per core.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 import cv2
+import msgspec
 import numpy as np
 
 from arborist.vision import Detector, Segmenter, Tracker, load_calibration
@@ -69,7 +69,7 @@ def scaled_camera(camera, width_px: int, height_px: int):
     matrix[:2, :] *= k
     matrix[0, 2] += (width_px - camera.width_px * k) / 2
     matrix[2, :] = camera.matrix[2, :]
-    return dataclasses.replace(camera, width_px=width_px, height_px=height_px, matrix=matrix)
+    return msgspec.structs.replace(camera, width_px=width_px, height_px=height_px, matrix=matrix)
 
 
 def compare(frames: list[np.ndarray], segmenter: Segmenter, count: int, repeats: int) -> tuple:

@@ -15,9 +15,10 @@ duplicate rules, and bins the mission's world does not have. The built resource 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import msgspec
 
 from arborist.mission import Scope, Section, suggest
 from arborist.vision import BUILTIN_COLOURS
@@ -34,8 +35,7 @@ class SortingError(ValueError):
     """No rule sorts an object, or the rules name bins the world does not have."""
 
 
-@dataclass(frozen=True)
-class Rule:
+class Rule(msgspec.Struct, frozen=True):
     """One row of the sorting table: colour and (optional) weight class -> bin."""
 
     colour: str
@@ -43,8 +43,7 @@ class Rule:
     bin: str
 
 
-@dataclass(frozen=True)
-class SortingRules:
+class SortingRules(msgspec.Struct, frozen=True):
     """The validated sorting table. `classes` maps a weight class to [low_g, high_g)."""
 
     classes: dict[str, tuple[float, float]]

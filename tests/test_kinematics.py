@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
+import msgspec
 import numpy as np
 import pytest
 from hypothesis import example, given
@@ -418,8 +418,8 @@ def test_payload_torque_is_weight_through_the_jacobian():
 
 def _with_joint(robot: RobotDescription, i: int, **changes) -> RobotDescription:
     joints = list(robot.joints)
-    joints[i] = dataclasses.replace(joints[i], **changes)
-    return dataclasses.replace(robot, joints=tuple(joints))
+    joints[i] = msgspec.structs.replace(joints[i], **changes)
+    return msgspec.structs.replace(robot, joints=tuple(joints))
 
 
 @pytest.mark.parametrize(

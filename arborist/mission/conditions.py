@@ -25,10 +25,10 @@ node in the tree, so views and reports see the node itself).
 from __future__ import annotations
 
 from collections.abc import Callable, Collection
-from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
+import msgspec
 import py_trees
 from py_trees.common import Access, Status
 
@@ -48,13 +48,12 @@ POST_KEYS = ("on_success", "on_failure", "on_halted")
 CONDITION_KEYS = (*PRE_KEYS, *POST_KEYS)
 
 
-@dataclass
-class Conditions:
+class Conditions(msgspec.Struct):
     """A node's parsed conditions (by key) and post-actions (key -> {blackboard key: expr})."""
 
-    checks: dict[str, Expression] = field(default_factory=dict)
-    posts: dict[str, dict[str, Expression]] = field(default_factory=dict)
-    marks: dict[tuple[str, ...], Mark] = field(default_factory=dict)
+    checks: dict[str, Expression] = msgspec.field(default_factory=dict)
+    posts: dict[str, dict[str, Expression]] = msgspec.field(default_factory=dict)
+    marks: dict[tuple[str, ...], Mark] = msgspec.field(default_factory=dict)
 
     def __bool__(self) -> bool:
         return bool(self.checks or self.posts)

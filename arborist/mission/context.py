@@ -8,8 +8,9 @@ resources section builders made (e.g. the world).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
+
+import msgspec
 
 from arborist.behaviours.resources import ResourceOwners
 from arborist.mission.report import RunReport
@@ -19,8 +20,7 @@ if TYPE_CHECKING:
     from arborist.robot import RobotDescription
 
 
-@dataclass
-class Context:
+class Context(msgspec.Struct):
     """What a node can reach. `robot` is None when a tree is built only to be shown.
 
     `view` is the run's live view (an arborist.view.LiveView) or None (`arborist run
@@ -33,14 +33,14 @@ class Context:
     report: RunReport
     robot: Any = None
     seed: int = 0
-    sections: dict[str, Any] = field(default_factory=dict)
-    resources: dict[str, Any] = field(default_factory=dict)
+    sections: dict[str, Any] = msgspec.field(default_factory=dict)
+    resources: dict[str, Any] = msgspec.field(default_factory=dict)
     view: Any = None
-    tick_hooks: list[Callable[[], None]] = field(default_factory=list)
+    tick_hooks: list[Callable[[], None]] = msgspec.field(default_factory=list)
     """Called before every tree tick (e.g. a simulated world catching up with the robot)."""
-    closers: list[Callable[[], None]] = field(default_factory=list)
+    closers: list[Callable[[], None]] = msgspec.field(default_factory=list)
     """Called when the run stops (e.g. a camera's capture thread), after the nodes are halted."""
-    owners: ResourceOwners = field(default_factory=ResourceOwners)
+    owners: ResourceOwners = msgspec.field(default_factory=ResourceOwners)
     """Which node holds which resource (arm, gripper, ...) right now."""
     _arm: Any = None
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable
-from dataclasses import dataclass, field
 from pathlib import Path
+
+import msgspec
 
 from arborist.yamlsource import Locations, Mark, Path_
 
 
-@dataclass(frozen=True, order=True)
-class Issue:
+class Issue(msgspec.Struct, frozen=True, order=True):
     """One validation error at a position in a mission file."""
 
     file: str
@@ -54,11 +54,10 @@ def suggest(name: str, candidates: Iterable[str]) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-@dataclass
-class ErrorCollector:
+class ErrorCollector(msgspec.Struct):
     """Gathers issues from every validation step so that the user sees them all at once."""
 
-    issues: list[Issue] = field(default_factory=list)
+    issues: list[Issue] = msgspec.field(default_factory=list)
 
     def add(self, mark: Mark, message: str) -> None:
         """Record one problem at a position."""
@@ -77,8 +76,7 @@ class ErrorCollector:
             raise InvalidMissionError(self.issues)
 
 
-@dataclass(frozen=True)
-class Scope:
+class Scope(msgspec.Struct, frozen=True):
     """Reports problems at positions relative to one value: `scope.error("bad", "colours", 0)`.
 
     `base_dir` is the folder of the file the value came from, for resolving relative paths.

@@ -9,9 +9,10 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import msgspec
 
 from arborist.behaviours.params import KEY_PATTERN
 from arborist.mission.errors import ErrorCollector, suggest
@@ -62,8 +63,7 @@ def user_path(text: str, base_dir: Path) -> Path | str:
         return f"cannot resolve the path: {error}"
 
 
-@dataclass(frozen=True)
-class Trust:
+class Trust(msgspec.Struct, frozen=True):
     """Where a mission's code may come from: plugin folders (if allowed at all) and includes
     must sit inside the mission's own folder or one of `folders` (`--trust`, ARBORIST_TRUST)."""
 
@@ -84,8 +84,7 @@ class Trust:
         return any(path.is_relative_to(folder) for folder in (mission_dir, *self.folders))
 
 
-@dataclass
-class SourceFile:
+class SourceFile(msgspec.Struct):
     """One loaded YAML file of a mission (the mission itself or an include)."""
 
     path: Path
@@ -100,8 +99,7 @@ class SourceFile:
         return self.locations.of(path)
 
 
-@dataclass
-class Mission:
+class Mission(msgspec.Struct):
     """A loaded mission: core settings, plugin sections, subtrees and the tree, as NodeSpecs.
 
     `world` / `camera` are absolute path strings when written as paths, else the raw value a
@@ -118,13 +116,13 @@ class Mission:
     timeout_s: float = DEFAULT_TIMEOUT_S
     world: Any = None
     camera: Any = None
-    blackboard: dict[str, Any] = field(default_factory=dict)
-    sections: dict[str, Any] = field(default_factory=dict)
+    blackboard: dict[str, Any] = msgspec.field(default_factory=dict)
+    sections: dict[str, Any] = msgspec.field(default_factory=dict)
     tree: NodeSpec | None = None
-    subtrees: dict[str, NodeSpec] = field(default_factory=dict)
-    subtree_marks: dict[str, Mark] = field(default_factory=dict)
-    files: list[SourceFile] = field(default_factory=list)
-    registry: Registry = field(default_factory=Registry)
+    subtrees: dict[str, NodeSpec] = msgspec.field(default_factory=dict)
+    subtree_marks: dict[str, Mark] = msgspec.field(default_factory=dict)
+    files: list[SourceFile] = msgspec.field(default_factory=list)
+    registry: Registry = msgspec.field(default_factory=Registry)
 
 
 def _read(path: Path, errors: ErrorCollector, where: Mark | None) -> SourceFile | None:

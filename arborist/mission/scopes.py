@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
 from typing import Any
+
+import msgspec
 
 from arborist.behaviours.params import KEY_PATTERN
 from arborist.mission.errors import ErrorCollector, suggest
@@ -84,12 +85,11 @@ def parse_subtree_call(
     return spec
 
 
-@dataclass(frozen=True)
-class KeyScope:
+class KeyScope(msgspec.Struct, frozen=True):
     """Resolves a name used inside a (possibly nested) subtree call to a blackboard key."""
 
     prefix: str | None = None
-    ports: Mapping[str, str] = field(default_factory=dict)
+    ports: Mapping[str, str] = msgspec.field(default_factory=dict)
     outer: KeyScope | None = None
     auto_remap: bool = False
     subtree: str = ""
@@ -162,15 +162,14 @@ def subtree_keys(spec: NodeSpec, subtrees: Mapping[str, NodeSpec], via=()) -> se
 
 
 # ----------------------------------------------------------------------------- data flow
-@dataclass
-class _Flow:
+class _Flow(msgspec.Struct):
     mission: Any
     errors: ErrorCollector
-    reported: set = field(default_factory=set)
-    reads: set[str] = field(default_factory=set)
-    private_writes: dict[str, tuple[NodeSpec, str, KeyScope]] = field(default_factory=dict)
-    types: dict[str, str] = field(default_factory=dict)
-    numbers: Iterator[int] = field(default_factory=lambda: itertools.count(1))
+    reported: set = msgspec.field(default_factory=set)
+    reads: set[str] = msgspec.field(default_factory=set)
+    private_writes: dict[str, tuple[NodeSpec, str, KeyScope]] = msgspec.field(default_factory=dict)
+    types: dict[str, str] = msgspec.field(default_factory=dict)
+    numbers: Iterator[int] = msgspec.field(default_factory=lambda: itertools.count(1))
 
 
 def check_flow(mission: Any, errors: ErrorCollector, check_types: Any = None) -> None:

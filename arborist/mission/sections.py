@@ -8,8 +8,9 @@ resource on the run context at run start, and an optional JSON Schema fragment f
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
+
+import msgspec
 
 from arborist.mission.errors import Scope
 
@@ -20,8 +21,7 @@ Validator = Callable[[Any, Scope], None]
 Builder = Callable[[Any, "Context"], Any]
 
 
-@dataclass(frozen=True)
-class Section:
+class Section(msgspec.Struct, frozen=True):
     """A top-level mission section a plugin owns.
 
     validate(value, scope): report every problem with `scope.error(message, *subpath)`;
@@ -35,5 +35,5 @@ class Section:
     doc: str
     validate: Validator | None = None
     build: Builder | None = None
-    schema: dict[str, Any] = field(default_factory=dict)
+    schema: dict[str, Any] = msgspec.field(default_factory=dict)
     required: bool = False

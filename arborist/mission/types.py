@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
+import msgspec
 import py_trees
 
 from arborist.behaviours.params import Input, Output, Param, Port
@@ -22,8 +22,7 @@ Factory = Callable[
 ]
 
 
-@dataclass(frozen=True)
-class NodeType:
+class NodeType(msgspec.Struct, frozen=True):
     """A node type usable in missions: its declarations and how to build it.
 
     factory(name, params, keys, children, context) returns the py_trees behaviour; `params` are
@@ -69,8 +68,7 @@ class NodeType:
         return self.doc.strip().splitlines()[0] if self.doc.strip() else ""
 
 
-@dataclass
-class NodeSpec:
+class NodeSpec(msgspec.Struct):
     """One parsed node of a mission tree, before it becomes a py_trees behaviour.
 
     For a subtree reference, `type` is "subtree" and `subtree` names it; `node_type` is None.
@@ -82,17 +80,17 @@ class NodeSpec:
     mark: Mark
     path: tuple[str | int, ...]
     node_type: NodeType | None = None
-    params: dict[str, Any] = field(default_factory=dict)
-    keys: dict[str, str] = field(default_factory=dict)
-    children: list[NodeSpec] = field(default_factory=list)
+    params: dict[str, Any] = msgspec.field(default_factory=dict)
+    keys: dict[str, str] = msgspec.field(default_factory=dict)
+    children: list[NodeSpec] = msgspec.field(default_factory=list)
     subtree: str | None = None
     conditions: Any = None
     """Its parsed conditions and post-actions (arborist.mission.conditions.Conditions) or None."""
     scoped: bool = False
     """For a subtree call: whether it has its own blackboard scope (the long form)."""
-    ports: dict[str, str] = field(default_factory=dict)
+    ports: dict[str, str] = msgspec.field(default_factory=dict)
     """For a scoped call: the subtree's key -> the caller's key."""
-    port_marks: dict[str, Mark] = field(default_factory=dict)
+    port_marks: dict[str, Mark] = msgspec.field(default_factory=dict)
     auto_remap: bool = False
     on_path: tuple[str | int, ...] = ()
     """For `recover:`, where its `on:` mapping is written (for error marks)."""

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
+import msgspec
 import numpy as np
 
 from arborist.vision.errors import CalibrationError
 
 
-@dataclass(frozen=True)
-class Checkerboard:
+class Checkerboard(msgspec.Struct, frozen=True):
     """A printed checkerboard lying on the table, for camera calibration.
 
     `columns` x `rows` are inner corners; the first inner corner is at `origin_m` (x, y), the rows

@@ -9,8 +9,7 @@ located at their own height. Errors are reported in mm on the table.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+import msgspec
 import numpy as np  # OpenCV is imported where it is used: loading this module must stay cheap
 
 from arborist.vision.board import Checkerboard
@@ -93,8 +92,7 @@ def find_board(frame: np.ndarray, board: Checkerboard) -> np.ndarray:
     return _orient(normalise_corners(refined), gray, board.columns, board.rows)
 
 
-@dataclass(frozen=True)
-class Calibration:
+class Calibration(msgspec.Struct, frozen=True):
     """Pixel->table mapping: homography (px -> table m at z = 0) and, usually, a full camera model.
 
     `rms_error_mm` / `max_error_mm`: board corners mapped back to the table vs their true place.

@@ -8,9 +8,9 @@ mapping (which inverts it at a known height) use this one model.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+import msgspec
 import numpy as np  # OpenCV is imported where it is used: loading this module must stay cheap
+from msgspec.structs import force_setattr
 
 from arborist.vision.errors import CalibrationError
 
@@ -22,8 +22,7 @@ def _vec(value: object, n: int, name: str) -> np.ndarray:
     return array
 
 
-@dataclass(frozen=True)
-class PinholeCamera:
+class PinholeCamera(msgspec.Struct, frozen=True):
     """A calibrated camera: K (px), distortion (OpenCV k1 k2 p1 p2 k3), pose world->camera (m)."""
 
     width_px: int
@@ -44,11 +43,11 @@ class PinholeCamera:
             raise CalibrationError(f"camera matrix must be 3x3 with fx, fy > 0, got {matrix!r}")
         if rotation.shape != (3, 3) or not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6):
             raise CalibrationError(f"rotation must be a 3x3 orthonormal matrix, got {rotation!r}")
-        object.__setattr__(self, "matrix", matrix)
-        object.__setattr__(self, "rotation", rotation)
-        object.__setattr__(self, "translation_m", _vec(self.translation_m, 3, "translation_m"))
+        force_setattr(self, "matrix", matrix)
+        force_setattr(self, "rotation", rotation)
+        force_setattr(self, "translation_m", _vec(self.translation_m, 3, "translation_m"))
         dist = np.zeros(5) if self.distortion is None else np.asarray(self.distortion, float)
-        object.__setattr__(self, "distortion", dist.reshape(-1))
+        force_setattr(self, "distortion", dist.reshape(-1))
 
     @classmethod
     def look_at(

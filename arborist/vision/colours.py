@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
+
+import msgspec
 
 from arborist.vision.errors import VisionError
 
 
-@dataclass(frozen=True)
-class ColourRange:
+class ColourRange(msgspec.Struct, frozen=True):
     """One colour class: hue_deg (lo, hi), wrapping if lo > hi; saturation, value (lo, hi) 0..1."""
 
     name: str

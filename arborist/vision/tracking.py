@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+import msgspec
 import numpy as np
 
 from arborist.vision.errors import VisionError
@@ -32,14 +32,13 @@ def preload() -> None:
     import scipy.optimize  # noqa: F401
 
 
-@dataclass
-class Track:
+class Track(msgspec.Struct):
     """A tracked object: id, colour, filtered position (m), velocity (m/s), misses, age (frames)."""
 
     id: int
     colour: str
     position_m: np.ndarray
-    velocity_m_s: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    velocity_m_s: np.ndarray = msgspec.field(default_factory=lambda: np.zeros(2))
     lost_frames: int = 0
     age_frames: int = 1
     last_seen_s: float = 0.0

@@ -20,10 +20,10 @@ down on it, one taken away, one pushed out of reach.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 
 from arborist.world.loader import parse_world
@@ -46,8 +46,7 @@ _FAULT_FIELDS = {"object", "kind", "when", "within_m", "height_m", "at_s", "time
 _RELEASE_MARGIN = 0.05  # jaw opening (fraction) above the object's width that lets it go
 
 
-@dataclass
-class Fault:
+class Fault(msgspec.Struct):
     """One scripted fault: `kind` happens to `object` when `when` triggers, `times` times.
 
     when: "start" (first update), "approach" (the tool coming down on it: within `within_m`
@@ -69,14 +68,13 @@ class Fault:
     fired: int = 0
 
 
-@dataclass(frozen=True)
-class CellEvent:
+class CellEvent(msgspec.Struct, frozen=True):
     """Something that happened in the cell: time (s, robot clock), kind, object, detail."""
 
     time_s: float
     kind: str
     object: str
-    detail: dict[str, Any] = field(default_factory=dict)
+    detail: dict[str, Any] = msgspec.field(default_factory=dict)
 
 
 def _number(value: Any, where: str, *, positive: bool = False) -> float:

@@ -8,8 +8,8 @@ The camera renderer skips held objects; `World.step` moves the free ones.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
+import msgspec
 import numpy as np
 
 from arborist.vision.board import Checkerboard
@@ -23,8 +23,7 @@ class WorldError(ValueError):
     """A world is invalid or cannot be built; messages from files name file:line:col and field."""
 
 
-@dataclass(frozen=True)
-class Region:
+class Region(msgspec.Struct, frozen=True):
     """An axis-aligned rectangle on the table, x_m = (lo, hi), y_m = (lo, hi), metres."""
 
     x_m: tuple[float, float]
@@ -50,8 +49,7 @@ class Region:
         )
 
 
-@dataclass
-class WorldObject:
+class WorldObject(msgspec.Struct):
     """A graspable object: a cube (size_m = edge) or an upright cylinder (size_m = diameter)."""
 
     name: str
@@ -62,7 +60,7 @@ class WorldObject:
     height_m: float
     position_m: np.ndarray
     yaw_rad: float = 0.0
-    velocity_m_s: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    velocity_m_s: np.ndarray = msgspec.field(default_factory=lambda: np.zeros(2))
     rgb: tuple[int, int, int] | None = None
     held: bool = False
     state: str = "table"
@@ -96,8 +94,7 @@ class WorldObject:
         return bool(np.any(self.velocity_m_s != 0.0))
 
 
-@dataclass(frozen=True)
-class Bin:
+class Bin(msgspec.Struct, frozen=True):
     """A sorting bin: footprint centre and size (m), wall height (m), optional sorting labels."""
 
     name: str
@@ -113,8 +110,7 @@ class Bin:
         return np.array([self.position_m[0], self.position_m[1], self.height_m + 0.02])
 
 
-@dataclass(frozen=True)
-class Table:
+class Table(msgspec.Struct, frozen=True):
     """The table top: centre (x, y) and size (x, y) in m, and its colour (RGB 0..255)."""
 
     centre_m: tuple[float, float] = (0.15, 0.0)
@@ -129,15 +125,14 @@ class Table:
         return Region((cx - hx, cx + hx), (cy - hy, cy + hy))
 
 
-@dataclass
-class World:
+class World(msgspec.Struct):
     """The simulated cell. `objects` is a mutable list; `workspace` is the camera workspace."""
 
     name: str
     table: Table
     workspace: Region
-    objects: list[WorldObject] = field(default_factory=list)
-    bins: list[Bin] = field(default_factory=list)
+    objects: list[WorldObject] = msgspec.field(default_factory=list)
+    bins: list[Bin] = msgspec.field(default_factory=list)
     checkerboard: Checkerboard | None = None
     source: str = "<memory>"
     time_s: float = 0.0

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
 
+import msgspec
 import numpy as np  # OpenCV is imported where it is used: loading this module must stay cheap
 
 from arborist.palette import PALETTE_RGB
@@ -28,8 +28,7 @@ _CYLINDER_SIDES = 24
 _NOISE_MARGIN = 64  # px: frames take noise windows at random offsets within this margin
 
 
-@dataclass(frozen=True)
-class RenderSettings:
+class RenderSettings(msgspec.Struct, frozen=True):
     """Sensor noise (grey levels, 1 sigma), lighting (ambient 0..1, light position m) and seed."""
 
     noise_sigma: float = 3.0
@@ -73,8 +72,7 @@ def _prism(obj: WorldObject) -> tuple[np.ndarray, int]:
     return np.vstack([bottom, top]), n
 
 
-@dataclass(frozen=True)
-class Scene:
+class Scene(msgspec.Struct, frozen=True):
     """A frozen view for one frame: the visible objects and the noise window's offset (px)."""
 
     objects: tuple[WorldObject, ...]
