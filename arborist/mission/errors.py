@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -50,6 +49,8 @@ class InvalidMissionError(ValueError):
 
 def suggest(name: str, candidates: Iterable[str]) -> str:
     """' (did you mean 'grasp'?)' for a near miss, or '' when nothing is close."""
+    import difflib  # only ever on the way to an error message: not at start-up
+
     close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
 

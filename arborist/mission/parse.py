@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Collection
 from typing import Any
 
@@ -96,6 +95,8 @@ def _parse_typed(
         if type_name in subtree_names:
             hint = f" ('{type_name}' is a subtree: write {{subtree: {type_name}}})"
         elif not hint:
+            import difflib  # an error message's hint: not at start-up
+
             close = difflib.get_close_matches(type_name, sorted(subtree_names), n=1)
             hint = f" (did you mean {{subtree: {close[0]}}}?)" if close else ""
         if registry.problems:
