@@ -79,7 +79,10 @@ def test_every_channel_has_its_schema_and_matches_the_run(sort_run):
     # Joint states: every exchange (a 5 ms poll: more than one per 10 ms tick), in order.
     states = [json.loads(m.data) for _, _, m in by_topic["/arm/joint_state"]]
     assert len(states) >= 2 * report["ticks"] - 10
-    assert states[-1]["t_s"] == pytest.approx(report["duration_s"], abs=0.02)
+    # They span the tree's run, `duration_s` of robot time from its first tick: on a board that
+    # had to be homed at power-up first (a fresh state folder) that tick is a second in.
+    started_s = json.loads(by_topic["/tree/status"][0][2].data)["t_s"]
+    assert states[-1]["t_s"] - started_s == pytest.approx(report["duration_s"], abs=0.02)
     assert all(len(s["q_rad"]) == len(s["torque_nm"]) == 3 for s in states[::97])
     # Object events: one per report stage, and the poses of the objects over time.
     events = [json.loads(m.data) for _, _, m in by_topic["/objects/events"]]

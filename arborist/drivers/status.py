@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 
+import msgspec
 import numpy as np
 
 from arborist.drivers.codec import CODEC, Codec
@@ -14,8 +14,7 @@ from arborist.units import JointUnits
 _NO_JOINTS = (False, False, False)
 
 
-@dataclass(frozen=True)
-class Status:
+class Status(msgspec.Struct, frozen=True):
     """The arm's state at robot time `time_s`.
 
     q (rad), qd (rad/s) and torque (N·m, the load-cell reading: the torque each motor holds) are
