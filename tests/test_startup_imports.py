@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -71,3 +72,42 @@ def test_a_parser_built_for_one_command_helps_and_parses_as_the_whole_one():
     assert vars(build_parser(line).parse_args(line)) == vars(whole.parse_args(line))
     with pytest.raises(SystemExit):
         build_parser(["valdate", "x"]).parse_args(["valdate", "x"])
+
+
+def _heavy_after(code: str, *args: str) -> tuple[list[str], str]:
+    done = subprocess.run(
+        [sys.executable, "-c", code, *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    return [line for line in done.stdout.splitlines() if line.startswith("HEAVY:")], (
+        done.stdout + done.stderr
+    )
+
+
+def test_a_run_without_a_view_loads_no_view_library(tmp_path):
+    # meshcat imports IPython, tornado, zmq and PIL: ~0.4 s of every run when it came in
+    forbidden = ("meshcat", "IPython", "tornado", "zmq", "scipy", "matplotlib")
+    line = ["run", "missions/sort.yaml", "--no-view", "--no-hold", "--report"]
+    heavy, output = _heavy_after(CHECK.format(forbidden=forbidden), *line, str(tmp_path / "r.json"))
+    assert heavy == ["HEAVY: "], output
+    assert json.loads((tmp_path / "r.json").read_text())["outcome"] == "success"
+
+
+def test_the_run_side_of_a_live_view_does_not_import_meshcat():
+    # The feeder process draws the scene (meshcat); the process that publishes to it does not.
+    code = """
+import sys
+from arborist.robot import RobotDescription
+from arborist.view import LiveView
+with LiveView(RobotDescription.default()) as view:
+    print("URL:", view.start())
+    view.publish_robot([0.1, 0.2, 0.3])
+print("HEAVY:", ",".join(m for m in ("meshcat", "IPython") if m in sys.modules))
+"""
+    heavy, output = _heavy_after(code)
+    assert "URL: http://127.0.0.1:" in output
+    assert heavy == ["HEAVY: "], output

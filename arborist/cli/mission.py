@@ -263,7 +263,7 @@ def _run(args: argparse.Namespace) -> int:
     # Imports and installed plugins load with signals held: an import cut short by an exception
     # breaks its C extension for good, and the report still has to be written afterwards.
     with signals.deferred():
-        import arborist.view  # noqa: F401  (names the recordings)
+        import arborist.view.recorder  # noqa: F401  (the recorder; names the recordings)
         from arborist.mission import default_registry
         from arborist.mission.run import report_interrupted
         from arborist.mission.terminal import TerminalView

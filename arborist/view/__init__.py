@@ -10,51 +10,35 @@ Publishing never blocks: the newest value of each kind goes to the feeder proces
 the scene and sends meshcat only what changed, at most `rate_hz` frames a second.
 `arborist replay` plays a run's recording (arborist.recording; `TreeRecorder` is its recorder's
 older name) back into this view.
+
+Names are imported on first use (PEP 562 `__getattr__`): only the process that draws (the
+feeder, or a test's local scene) imports meshcat, which brings IPython with it (~0.4 s); a run,
+with a live view or without, and the recorder's use of the world records do not.
 """
 
-from arborist.view.arm_model import ArmModelError, LinkMesh, dh_frames, load_link_meshes
-from arborist.view.backend import MeshcatSink, ViewError
-from arborist.view.publisher import DEFAULT_RATE_HZ, LiveView, ViewStats
-from arborist.view.recorder import RunFiles, TreeRecorder, run_files
-from arborist.view.replay import PlayStats, Recording, ReplayError, load_recording, play
-from arborist.view.scene import Scene
-from arborist.view.session import live_view_of, run_observers
-from arborist.view.tree_panel import TreeLayout, TreeRow, normalise_status
-from arborist.view.world_state import (
-    BinState,
-    CameraState,
-    Detection,
-    ObjectState,
-    TableState,
-)
+from __future__ import annotations
 
-__all__ = [
-    "DEFAULT_RATE_HZ",
-    "ArmModelError",
-    "BinState",
-    "CameraState",
-    "Detection",
-    "LinkMesh",
-    "LiveView",
-    "MeshcatSink",
-    "ObjectState",
-    "PlayStats",
-    "Recording",
-    "ReplayError",
-    "RunFiles",
-    "Scene",
-    "TableState",
-    "TreeLayout",
-    "TreeRecorder",
-    "TreeRow",
-    "ViewError",
-    "ViewStats",
-    "dh_frames",
-    "live_view_of",
-    "load_link_meshes",
-    "load_recording",
-    "normalise_status",
-    "play",
-    "run_files",
-    "run_observers",
-]
+from arborist.lazy import lazy_exports
+
+_SOURCES = {
+    "arborist.view.arm_model": ("ArmModelError", "LinkMesh", "dh_frames", "load_link_meshes"),
+    "arborist.view.backend": ("MeshcatSink", "ViewError"),
+    "arborist.view.publisher": ("DEFAULT_RATE_HZ", "LiveView", "ViewStats"),
+    "arborist.view.recorder": ("RunFiles", "TreeRecorder", "run_files"),
+    "arborist.view.replay": ("PlayStats", "Recording", "ReplayError", "load_recording", "play"),
+    "arborist.view.scene": ("Scene",),
+    "arborist.view.session": ("live_view_of", "run_observers"),
+    "arborist.view.tree_panel": ("TreeLayout", "TreeRow", "normalise_status"),
+    "arborist.view.world_state": (
+        "BinState",
+        "CameraState",
+        "Detection",
+        "ObjectState",
+        "TableState",
+    ),
+}
+_MODULE_OF = {name: module for module, names in _SOURCES.items() for name in names}
+
+__all__ = sorted(_MODULE_OF)
+
+__getattr__, __dir__ = lazy_exports(__name__, _MODULE_OF, globals())

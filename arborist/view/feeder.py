@@ -49,7 +49,7 @@ from arborist.robot import RobotDescription
 from arborist.view.arm_model import LinkMesh
 from arborist.view.backend import MeshcatSink, ViewError
 from arborist.view.lifetime import PARENT_ARG, die_with_parent
-from arborist.view.scene import STATE_KINDS, Scene, apply_state
+from arborist.view.world_state import STATE_KINDS
 
 START_TIMEOUT_S = 20.0
 REPLY_TIMEOUT_S = 10.0
@@ -223,6 +223,10 @@ def serve(zmq_url: str | None, stdin: IO[bytes], stdout: IO[str]) -> int:
     """
     with contextlib.suppress(OSError):
         os.nice(NICE)
+    # The scene (meshcat's geometry, and with it IPython) is the child's alone: the run's
+    # process that holds a FeederLink never imports it.
+    from arborist.view.scene import Scene, apply_state
+
     try:
         sink = MeshcatSink(zmq_url)
     except ViewError as error:

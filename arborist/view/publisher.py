@@ -19,13 +19,12 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from arborist.robot import RobotDescription
 from arborist.view.arm_model import load_link_meshes
-from arborist.view.scene import Scene, Sink, apply_state, prepare_labels
 from arborist.view.tree_panel import TreeLayout, statuses_from_root
 from arborist.view.world_state import (
     BinState,
@@ -38,6 +37,9 @@ from arborist.view.world_state import (
     objects_from,
     table_from,
 )
+
+if TYPE_CHECKING:  # the Scene (meshcat) is imported where a view draws in this process
+    from arborist.view.scene import Scene, Sink
 
 DEFAULT_RATE_HZ = 60.0
 #: how often publishing checks that the feeder still lives (s): a system call, so rarely
@@ -59,6 +61,8 @@ class LocalScene:
     """Frames applied to a Scene in this process, on a given Sink (tests, headless tools)."""
 
     def __init__(self, sink: Sink, description: RobotDescription, meshes: Mapping[int, Any]):
+        from arborist.view.scene import Scene
+
         self.sink = sink
         self.scene = Scene(sink, description, meshes)
         self.url: str = getattr(sink, "url", "(no browser: test sink)")
@@ -73,6 +77,8 @@ class LocalScene:
 
     def apply(self, state: Mapping[str, Any]) -> None:
         """Apply one frame of raw state to the scene."""
+        from arborist.view.scene import apply_state
+
         apply_state(self.scene, state)
         if self._end_frame is not None:
             self._end_frame()
@@ -319,6 +325,8 @@ class LiveView:
         if layout != self._layout:
             self._layout = layout
             if self._local is not None or self._sink_factory is not None:
+                from arborist.view.scene import prepare_labels
+
                 prepare_labels(layout)  # here, once: cv2 calls hand the lock over many times
             self._put("layout", layout)
 

@@ -28,6 +28,7 @@ from arborist.view.arm_model import (
 from arborist.view.meshcat_server import READY_PATH
 from arborist.view.tree_panel import TreeLayout, render_label, resolve_statuses
 from arborist.view.world_state import (
+    STATE_KINDS,
     BinState,
     CameraState,
     Detection,
@@ -464,20 +465,6 @@ def prepare_labels(layout: TreeLayout) -> None:
     """Render (and cache) the label images of a layout's rows now, on the caller's thread."""
     for row, (_x, width, height) in zip(layout.rows, _row_geometry(layout), strict=True):
         _label_png(row.name, *_label_size_px(width, height))
-
-
-#: the kinds of state a frame may carry, in the order they are applied
-STATE_KINDS = (
-    "table",
-    "layout",
-    "robot",
-    "statuses",
-    "bins",
-    "objects",
-    "camera",
-    "detections",
-    "trajectory",
-)
 
 
 def apply_state(scene: Scene, state: Mapping[str, Any]) -> None:

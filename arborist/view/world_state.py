@@ -15,6 +15,19 @@ import numpy as np
 
 Colour = str | tuple[float, float, float]
 
+#: the kinds of state a live-view frame may carry, in the order the scene applies them
+STATE_KINDS = (
+    "table",
+    "layout",
+    "robot",
+    "statuses",
+    "bins",
+    "objects",
+    "camera",
+    "detections",
+    "trajectory",
+)
+
 
 @dataclass(frozen=True)
 class TableState:
