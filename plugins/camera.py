@@ -19,13 +19,11 @@ colours and the world's workspace as the detection region.
 
 from __future__ import annotations
 
-import reprlib
 import stat
-from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import msgspec
 import numpy as np
 
 from arborist.mission import Scope, Section
@@ -152,7 +150,8 @@ def source_problem(source: Any, base_dir: Path) -> str | None:
     return None
 
 
-class CameraRig(msgspec.Struct):
+@dataclass
+class CameraRig:
     """A camera's frames (opened at the first tick), its calibration and the colours to look for.
 
     `frame()` is the newest Frame or None, at once; `max_age_s` is the oldest a skill may use.
@@ -167,19 +166,7 @@ class CameraRig(msgspec.Struct):
     rate_hz: float = DEFAULT_RATE_HZ
     latency_s: float = 0.0
     max_age_s: float = DEFAULT_MAX_AGE_S
-    _frames: Any = None
-    """The opened frame source (see `capture`); left out of the repr."""
-
-    @reprlib.recursive_repr()
-    def __repr__(self) -> str:
-        # msgspec has no per-field repr=False: the repr leaves the frame source out by hand
-        shown = ", ".join(f"{name}={value!r}" for name, value in self.__rich_repr__())
-        return f"{type(self).__name__}({shown})"
-
-    def __rich_repr__(self) -> Iterator[tuple[str, Any]]:
-        for name in self.__struct_fields__:
-            if name != "_frames":
-                yield name, getattr(self, name)
+    _frames: Any = field(default=None, repr=False)
 
     def open(self) -> None:
         """Open the source now (the skills' setup() does, so the first tick does not pay for

@@ -22,6 +22,21 @@ print("HEAVY:", ",".join(heavy))
 """
 
 
+def _heavy_after(code: str, *args: str) -> tuple[list[str], str]:
+    """The HEAVY: line(s) the code prints when run in a fresh interpreter, and all it printed."""
+    done = subprocess.run(
+        [sys.executable, "-c", code, *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    return [line for line in done.stdout.splitlines() if line.startswith("HEAVY:")], (
+        done.stdout + done.stderr
+    )
+
+
 @pytest.mark.parametrize(
     ("args", "forbidden"),
     [
@@ -31,16 +46,8 @@ print("HEAVY:", ",".join(heavy))
     ],
 )
 def test_commands_import_only_what_they_use(args, forbidden):
-    done = subprocess.run(
-        [sys.executable, "-c", CHECK.format(forbidden=forbidden), *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    heavy = [line for line in done.stdout.splitlines() if line.startswith("HEAVY:")]
-    assert heavy == ["HEAVY: "], done.stdout + done.stderr
+    heavy, output = _heavy_after(CHECK.format(forbidden=forbidden), *args)
+    assert heavy == ["HEAVY: "], output
 
 
 def _subcommands(parser) -> dict:
@@ -72,20 +79,6 @@ def test_a_parser_built_for_one_command_helps_and_parses_as_the_whole_one():
     assert vars(build_parser(line).parse_args(line)) == vars(whole.parse_args(line))
     with pytest.raises(SystemExit):
         build_parser(["valdate", "x"]).parse_args(["valdate", "x"])
-
-
-def _heavy_after(code: str, *args: str) -> tuple[list[str], str]:
-    done = subprocess.run(
-        [sys.executable, "-c", code, *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    return [line for line in done.stdout.splitlines() if line.startswith("HEAVY:")], (
-        done.stdout + done.stderr
-    )
 
 
 def test_a_run_without_a_view_loads_no_view_library(tmp_path):
