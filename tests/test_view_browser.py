@@ -249,8 +249,14 @@ def test_arm_and_tree_panel_are_drawn_and_follow_the_state(tmp_path):
         def arm_drawn(image):
             return orange_mask(image[arm_region]).sum() > 500
 
+        def labels_drawn(image):  # the text is a PNG texture: the browser decodes it later
+            return (image[panel_region].max(axis=-1) < 60).sum() > 200
+
         frames = []
-        before = wait_for(browser, lambda image: frames.append(image) or arm_drawn(image))
+        before = wait_for(
+            browser,
+            lambda image: frames.append(image) or (arm_drawn(image) and labels_drawn(image)),
+        )
         for k, frame in enumerate(frames):  # the scene shows only once drawn: blank before
             blank = (frame.min(axis=-1) > 245).mean() > 0.98
             cv2.imwrite(str(tmp_path / f"paint-{k}.png"), frame)
@@ -263,7 +269,7 @@ def test_arm_and_tree_panel_are_drawn_and_follow_the_state(tmp_path):
         panel_before = before[panel_region]
         assert status_mask(panel_before, GREY).sum() > 1500  # idle rows
         assert status_mask(panel_before, AMBER).sum() > 500  # replayed to the late browser
-        assert (panel_before.max(axis=-1) < 60).sum() > 200  # their dark label text
+        assert labels_drawn(before), f"no label text on the rows; see {tmp_path / 'before.png'}"
         for colour in (GREEN, RED):
             assert status_mask(panel_before, colour).sum() < 100
 

@@ -118,6 +118,25 @@ def test_the_view_listens_on_loopback_only():
     assert wait_gone(servers) == []
 
 
+def test_the_view_yields_the_cpu_to_the_run_once_started():
+    """Started at the run's priority (fast on a busy machine), then every thread of the feeder
+    and of its meshcat server runs at nice 19, below the control loop."""
+    from arborist.view.feeder import NICE
+
+    mine = os.getpriority(os.PRIO_PROCESS, 0)
+    with LiveView(RobotDescription.default()) as view:
+        view.start()
+        children = children_of(os.getpid())
+        feeders = [p for p in children if b"arborist.view.feeder" in _cmdline(p)]
+        servers = [p for p in children if b"meshcat_server" in _cmdline(p)]
+        assert len(feeders) == 1 and len(servers) == 1
+        for pid in feeders + servers:
+            threads = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
+            nice = {tid: os.getpriority(os.PRIO_PROCESS, tid) for tid in threads}
+            assert all(n == max(NICE, mine) for n in nice.values()), (_cmdline(pid), nice)
+        assert os.getpriority(os.PRIO_PROCESS, 0) == mine  # the run's own priority is unchanged
+
+
 def test_view_host_opens_the_web_side_only(monkeypatch):
     monkeypatch.setenv("ARBORIST_VIEW_HOST", "0.0.0.0")
     with LiveView(RobotDescription.default()) as view:

@@ -218,11 +218,10 @@ class _Control:
 def serve(zmq_url: str | None, stdin: IO[bytes], stdout: IO[str]) -> int:
     """The child's loop: start meshcat, build the scene, apply new state until closed.
 
-    The feeder (and the meshcat server it starts, which inherits it) runs at a lower priority
-    (NICE): on a busy machine the control loop keeps its core and the view draws fewer frames.
+    Once the scene is built, the feeder and the meshcat server it started drop to a lower
+    priority (NICE): on a busy machine the control loop keeps its core and the view draws fewer
+    frames. Not before: at nice 19 among busy neighbours, starting meshcat would take minutes.
     """
-    with contextlib.suppress(OSError):
-        os.nice(NICE)
     # The scene (meshcat's geometry, and with it IPython) is the child's alone: the run's
     # process that holds a FeederLink never imports it.
     from arborist.view.scene import Scene, apply_state
@@ -243,6 +242,7 @@ def serve(zmq_url: str | None, stdin: IO[bytes], stdout: IO[str]) -> int:
         board = StateBoard.attach(path)
         scene = Scene(sink, description, meshes)
         scene.build()
+        lower_priority(os.getpid(), sink.server_pid)
         print("ready", file=stdout, flush=True)
         period = 1.0 / rate_hz
         frames = 0
@@ -283,6 +283,25 @@ def serve(zmq_url: str | None, stdin: IO[bytes], stdout: IO[str]) -> int:
         if board is not None:
             board.close()
         sink.close()
+
+
+def lower_priority(*pids: int | None) -> None:
+    """Raise these processes' niceness to NICE (anyone may lower their own processes' priority).
+
+    Linux keeps a niceness per thread, so every thread that exists now is set (zmq's I/O
+    threads among them); threads started later inherit it.
+    """
+    for pid in pids:
+        if pid is None:
+            continue
+        try:
+            threads = [int(tid) for tid in os.listdir(f"/proc/{pid}/task")]
+        except OSError:
+            threads = [pid]
+        for tid in threads:
+            with contextlib.suppress(OSError):
+                now = os.getpriority(os.PRIO_PROCESS, tid)
+                os.setpriority(os.PRIO_PROCESS, tid, max(NICE, now))
 
 
 class StateEncoder:
