@@ -60,10 +60,13 @@ def test_every_channel_has_its_schema_and_matches_the_run(sort_run):
     for topic, items in by_topic.items():
         spec = ch.BY_TOPIC[topic]
         schema, channel, _ = items[0]
-        assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
-        assert json.loads(schema.data) == spec.schema()
         times = [m.log_time for _, _, m in items]
         assert times == sorted(times), f"{topic} is not in time order"
+        if topic == ch.JOINT_STATE.topic:
+            assert channel.message_encoding == "cdr" and schema.encoding == "ros2msg"
+            continue  # decoded by the ROS 2 decoder below
+        assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
+        assert json.loads(schema.data) == spec.schema()
         validator = jsonschema.Draft202012Validator(spec.schema())
         for _, _, message in items[:: max(1, len(items) // 50)]:
             validator.validate(json.loads(message.data))
@@ -76,14 +79,34 @@ def test_every_channel_has_its_schema_and_matches_the_run(sort_run):
     recorded = json.loads(by_topic["/run/report"][0][2].data)
     assert recorded["outcome"] == report["outcome"] == "success"
     assert recorded["ticks"] == report["ticks"] and recorded["objects"] == report["objects"]
-    # Joint states: every exchange (a 5 ms poll: more than one per 10 ms tick), in order.
-    states = [json.loads(m.data) for _, _, m in by_topic["/arm/joint_state"]]
+    # Joint states: every exchange (a 5 ms poll: more than one per 10 ms tick), in order, read
+    # by the ROS 2 CDR decoder of the mcap project (what Foxglove and PlotJuggler do) from the
+    # definition in the file alone.
+    from mcap_ros2.decoder import DecoderFactory
+
+    schema, channel, _ = by_topic["/arm/joint_state"][0]
+    decode = DecoderFactory().decoder_for(channel.message_encoding, schema)
+    states = [decode(m.data) for _, _, m in by_topic["/arm/joint_state"]]
     assert len(states) >= 2 * report["ticks"] - 10
     # They span the tree's run, `duration_s` of robot time from its first tick: on a board that
     # had to be homed at power-up first (a fresh state folder) that tick is a second in.
     started_s = json.loads(by_topic["/tree/status"][0][2].data)["t_s"]
-    assert states[-1]["t_s"] - started_s == pytest.approx(report["duration_s"], abs=0.02)
-    assert all(len(s["q_rad"]) == len(s["torque_nm"]) == 3 for s in states[::97])
+    assert states[-1].t_s - started_s == pytest.approx(report["duration_s"], abs=0.02)
+    assert [m.log_time for _, _, m in by_topic["/arm/joint_state"]][-1] == round(
+        states[-1].t_s * 1e9
+    )
+    # ... and they are what arborist's own reader gives, field by field
+    telemetry = load_run(sort_run.report_path).telemetry
+    assert len(telemetry) == len(states)
+    for k in range(0, len(states), 97):
+        s = states[k]
+        assert telemetry.time_s[k] == s.t_s and telemetry.gripper_opening[k] == s.gripper_opening
+        assert telemetry.q_rad[k].tolist() == list(s.q_rad)
+        assert telemetry.qd_rad_s[k].tolist() == list(s.qd_rad_s)
+        assert telemetry.torque_nm[k].tolist() == list(s.torque_nm)
+        assert np.array_equal(telemetry.setpoint_rad[k], s.setpoint_rad, equal_nan=True)
+        assert telemetry.flags[k] == s.flags
+    assert np.isfinite(states[-1].setpoint_rad).all()  # the setpoint in force at the end
     # Object events: one per report stage, and the poses of the objects over time.
     events = [json.loads(m.data) for _, _, m in by_topic["/objects/events"]]
     stages = sum(len([k for k in o if k in ("detected", "measured", "decided", "done")])

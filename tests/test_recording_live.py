@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from arborist.mission import MissionRun, default_registry, validate_mission
+from arborist.recording import joint_state
 
 websockets = pytest.importorskip("websockets")  # a dev dependency (pyproject [dev])
 
@@ -27,6 +28,7 @@ class Client(threading.Thread):
         super().__init__(daemon=True)
         self.url, self.topic = url, topic
         self.received: list[tuple[float, dict]] = []
+        self.encoding = ""
         self.subscribed = threading.Event()
         self.stop = threading.Event()
         self.error: BaseException | None = None
@@ -51,6 +53,7 @@ class Client(threading.Thread):
                     if message.get("op") == "advertise":
                         for channel in message["channels"]:
                             if channel["topic"] == self.topic:
+                                self.encoding = channel["encoding"]
                                 subscribe = {"id": 1, "channelId": channel["id"]}
                                 await ws.send(
                                     json.dumps({"op": "subscribe", "subscriptions": [subscribe]})
@@ -59,7 +62,13 @@ class Client(threading.Thread):
                 elif frame[0] == 0x01:  # message data: op, subscription u32, log time u64, data
                     (subscription,) = struct.unpack_from("<I", frame, 1)
                     assert subscription == 1
-                    self.received.append((time.monotonic(), json.loads(frame[13:])))
+                    self.received.append((time.monotonic(), self._decode(frame[13:])))
+
+    def _decode(self, data: bytes) -> dict:
+        if self.encoding == "cdr":  # arborist's joint states: one fixed CDR layout
+            (state,) = joint_state.decode([data])
+            return {name: state[name] for name in joint_state.DTYPE.names}
+        return json.loads(data)
 
 
 def _loop_rate(mission, seconds: float, observers: list, tmp: Path, started=None) -> float:

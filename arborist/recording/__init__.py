@@ -5,8 +5,8 @@
     export_csv(log, "out/")  # telemetry.csv, tree_events.csv (export.py)
     plot_run(log, "sort-sim-0.png")  # joints, torques, gripper, tree timeline (plot.py)
 
-Channels and their JSON schemas: arborist.recording.channels. The live Foxglove server that
-carries the same channels: arborist.recording.live.
+Channels and their schemas (JSON; CDR for joint states): arborist.recording.channels. The
+live Foxglove server that carries the same channels: arborist.recording.live.
 """
 
 from arborist.recording.files import RunFiles, run_files

@@ -1,8 +1,10 @@
-"""The channels of a run recording: topic, schema name and JSON schema of each.
+"""The channels of a run recording: topic, schema name and schema of each.
 
-Every channel is JSON-encoded with a JSON schema, so Foxglove, PlotJuggler and the `mcap` reader
-read it without arborist. Log times are robot time in nanoseconds (the sim's clock starts at 0).
-Units are in the field names (rad, rad_s, nm, m, s).
+Every channel but one is JSON with a JSON schema. /arm/joint_state, thousands of messages a
+run, is ROS 2 CDR with its ros2msg definition (arborist.recording.joint_state). Both are stored
+in the file, so Foxglove, PlotJuggler and the `mcap` libraries read it without arborist. Log
+times are robot time in nanoseconds (the sim's clock starts at 0). Units are in the field names
+(rad, rad_s, nm, m, s).
 """
 
 from __future__ import annotations
@@ -11,24 +13,32 @@ import json
 from dataclasses import dataclass
 from typing import Any
 
+from arborist.recording import joint_state
+
 FORMAT = "arborist.run"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+"""2: /arm/joint_state is CDR (it was JSON in 1; the reader reads both)."""
 
 _VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
-_VEC3_OR_NULL = {"type": ["array", "null"], "items": {"type": ["number", "null"]}}
 _POINTS = {"type": "array", "items": _VEC3}
 _STATUS = {"type": "string", "enum": ["RUNNING", "SUCCESS", "FAILURE", "INVALID"]}
 
 
 @dataclass(frozen=True)
 class ChannelSpec:
-    """One channel: its topic, schema name, JSON schema and what one message is."""
+    """One channel: its topic, schema name, what one message is and its fields.
+
+    A JSON channel's schema is the JSON schema of `properties`; a CDR channel (`encoding`
+    "cdr") carries the ros2msg `definition` instead, and `properties` only document its fields.
+    """
 
     topic: str
     schema_name: str
     doc: str
     properties: dict[str, Any]
     required: tuple[str, ...]
+    encoding: str = "json"
+    definition: str = ""
 
     def schema(self) -> dict[str, Any]:
         """The channel's JSON schema (draft 2020-12)."""
@@ -44,22 +54,30 @@ class ChannelSpec:
     def schema_bytes(self) -> bytes:
         return json.dumps(self.schema(), separators=(",", ":")).encode()
 
+    def mcap_schema(self) -> tuple[str, bytes]:
+        """(schema encoding, schema data) as the MCAP file stores them."""
+        if self.encoding == "cdr":
+            return "ros2msg", self.definition.encode()
+        return "jsonschema", self.schema_bytes()
+
 
 JOINT_STATE = ChannelSpec(
     "/arm/joint_state",
-    "arborist.JointState",
+    joint_state.SCHEMA_NAME,
     "One state exchange with the arm: joint angles, velocities, load-cell torques, the setpoint "
-    "in force (null before the first), gripper opening 0 (closed) .. 1 (open) and status flags.",
+    "in force (NaN before the first), gripper opening 0 (closed) .. 1 (open) and status flags.",
     {
         "t_s": {"type": "number"},
         "q_rad": _VEC3,
         "qd_rad_s": _VEC3,
         "torque_nm": _VEC3,
-        "setpoint_rad": _VEC3_OR_NULL,
+        "setpoint_rad": _VEC3,
         "gripper_opening": {"type": "number"},
         "flags": {"type": "integer"},
     },
     ("t_s", "q_rad", "qd_rad_s", "torque_nm", "setpoint_rad", "gripper_opening", "flags"),
+    encoding="cdr",
+    definition=joint_state.DEFINITION,
 )
 TREE_LAYOUT = ChannelSpec(
     "/tree/layout",

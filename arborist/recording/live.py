@@ -7,7 +7,7 @@ The server is foxglove-sdk's: its WebSocket server runs in the SDK's own native 
 logging a message hands the bytes to it and returns (each client has a bounded queue; a slow
 client loses its oldest messages, the run never waits). It shares its foxglove `Context` with
 the run's recorder: one log call puts a message in the MCAP file and on the wire, the same
-bytes on the same topics and JSON schemas, so a Foxglove layout made for a recording works
+bytes on the same topics and schemas, so a Foxglove layout made for a recording works
 live and the other way round (docs/recording.md).
 """
 

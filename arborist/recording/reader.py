@@ -22,6 +22,7 @@ import numpy as np
 
 from arborist.drivers.telemetry import COLUMNS, Telemetry, _arrays
 from arborist.recording import channels as ch
+from arborist.recording import joint_state
 from arborist.recording.files import run_files
 
 RECORD_LIMIT_BYTES = 256 << 20
@@ -101,6 +102,7 @@ def _read(path: Path, stream: Any) -> RunLog:
 
     reader = StreamReader(stream, validate_crcs=True, record_size_limit=RECORD_LIMIT_BYTES)
     channels: dict[int, str] = {}
+    encodings: dict[str, str] = {}
     by_topic: dict[str, list[bytes]] = {}
     complete = False
     damage = ""
@@ -124,6 +126,7 @@ def _read(path: Path, stream: Any) -> RunLog:
             continue
         if isinstance(record, Channel):
             channels[record.id] = record.topic
+            encodings[record.topic] = record.message_encoding
         elif isinstance(record, Message):
             topic = channels.get(record.channel_id)
             if topic is None:
@@ -135,7 +138,7 @@ def _read(path: Path, stream: Any) -> RunLog:
         raise RecordingError(f"{path}: not an arborist run recording (no {ch.INPUTS.topic})")
     log = RunLog(path=path, complete=complete, damage=damage)
     log.counts = {topic: len(items) for topic, items in by_topic.items()}
-    _fill(log, by_topic)
+    _fill(log, by_topic, encodings)
     return log
 
 
@@ -164,16 +167,18 @@ def _number(value: Any, where: str) -> float:
     return float(value)
 
 
-def _fill(log: RunLog, by_topic: dict[str, list[bytes]]) -> None:
-    path = log.path
-
-    def messages(spec: ch.ChannelSpec) -> list[dict[str, Any]]:
-        return _decode(path, spec.topic, by_topic.get(spec.topic, []))
-
-    inputs = messages(ch.INPUTS)
-    log.inputs = inputs[0] if inputs else None
+def _joint_states(path: Path, items: list[bytes], encoding: str) -> np.ndarray:
+    """The /arm/joint_state messages as telemetry rows: CDR (format 2), or JSON (format 1)."""
+    topic = ch.JOINT_STATE.topic
+    if encoding == "cdr":
+        try:
+            return joint_state.telemetry_table(joint_state.decode(items))
+        except ValueError as error:
+            raise RecordingError(f"{path}: {topic} {error}") from None
+    if encoding != "json":
+        raise RecordingError(f"{path}: {topic} is {encoding!r}, not CDR or JSON")
     rows = []
-    for number, m in enumerate(messages(ch.JOINT_STATE), start=1):
+    for number, m in enumerate(_decode(path, topic, items), start=1):
         where = f"{path}: {ch.JOINT_STATE.topic} message {number}"
         try:
             setpoint = m["setpoint_rad"] if m["setpoint_rad"] is not None else [None] * 3
@@ -191,7 +196,19 @@ def _fill(log: RunLog, by_topic: dict[str, list[bytes]]) -> None:
         except TypeError as error:
             raise RecordingError(f"{where}: {error}") from None
         rows.append(row)
-    table = np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
+    return np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
+
+
+def _fill(log: RunLog, by_topic: dict[str, list[bytes]], encodings: dict[str, str]) -> None:
+    path = log.path
+
+    def messages(spec: ch.ChannelSpec) -> list[dict[str, Any]]:
+        return _decode(path, spec.topic, by_topic.get(spec.topic, []))
+
+    inputs = messages(ch.INPUTS)
+    log.inputs = inputs[0] if inputs else None
+    topic = ch.JOINT_STATE.topic
+    table = _joint_states(path, by_topic.get(topic, []), encodings.get(topic, "cdr"))
     if len(table) > 1 and np.any(np.diff(table[:, 0]) < 0):
         table = table[np.argsort(table[:, 0], kind="stable")]
     log.telemetry = _arrays(table)

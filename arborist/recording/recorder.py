@@ -28,6 +28,7 @@ import orjson
 
 from arborist.drivers.telemetry import Sample, TelemetryRecorder
 from arborist.recording import channels as ch
+from arborist.recording import joint_state
 from arborist.recording.writer import McapLog, time_ns
 
 BATCH_S = 0.25
@@ -269,29 +270,20 @@ class RunRecorder:
             self.log.add(ch.WORLD_OBJECTS, time_ns(t), _dumps({"t_s": t, "objects": moved}))
 
     def _write_samples(self, batch: list[Sample]) -> None:
-        """Encode a batch of exchanges as /arm/joint_state messages (telemetry hook callback).
+        """Encode a batch of exchanges as /arm/joint_state messages (CDR; telemetry hook callback).
 
         Exchanges at the same robot instant (on the lockstep simulator a skill's status read
         right after the poll, often after a new setpoint) read the same state: only the last
         of them, with the newest setpoint, is kept (a third of a sort run's exchanges).
         """
-        dumps = orjson.dumps
+        encode = joint_state.encode
         out = []
         last = len(batch) - 1
         for k, (setpoint, status) in enumerate(batch):
             t = status.time_s
             if k < last and batch[k + 1][1].time_s == t:
                 continue
-            message = {
-                "t_s": t,
-                "q_rad": status.q.tolist(),
-                "qd_rad_s": status.qd.tolist(),
-                "torque_nm": status.torque.tolist(),
-                "setpoint_rad": None if setpoint is None else setpoint.tolist(),
-                "gripper_opening": status.gripper_opening,
-                "flags": status.flags,
-            }
-            out.append((int(t * 1e9 + 0.5) if t > 0 else 0, dumps(message)))
+            out.append((int(t * 1e9 + 0.5) if t > 0 else 0, encode(setpoint, status)))
         self.log.add_many(ch.JOINT_STATE, out)
 
     # ------------------------------------------------------------------ publisher

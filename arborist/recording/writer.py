@@ -1,10 +1,11 @@
 """The MCAP file of a run, written chunk by chunk so a killed run leaves a readable file.
 
 `McapLog` registers every channel of arborist.recording.channels in a foxglove-sdk `Context`
-and hands each message (already-encoded JSON) to it: the SDK's native MCAP writer puts it in
-the file, and a live-plot server sharing that context (arborist.recording.live) sends it to
-its clients, from the same call. Logging is thread-safe and costs about a microsecond (the
-Python `mcap` writer took three to eight per message, which alone cost the sort run ~10 %).
+and hands each message (already encoded: JSON, or CDR for joint states) to it: the SDK's
+native MCAP writer puts it in the file, and a live-plot server sharing that context
+(arborist.recording.live) sends it to its clients, from the same call. Logging is thread-safe
+and costs about a microsecond (the Python `mcap` writer took three to eight per message, which
+alone cost the sort run ~10 %).
 Chunks close every CHUNK_BYTES of messages, compressed with LZ4 (cheaper than zstd at this
 size), and each goes to the file as it closes (the SDK keeps no buffer beyond the chunk in
 progress: checked by a SIGKILL test), so a killed run loses at most that chunk; the file then
@@ -56,13 +57,12 @@ class McapLog:
         self._channels: dict[str, Any] = {}
         self._registered: list[Any] = []
         for spec in CHANNELS:
-            schema = foxglove.Schema(
-                name=spec.schema_name, encoding="jsonschema", data=spec.schema_bytes()
-            )
+            encoding, data = spec.mcap_schema()
+            schema = foxglove.Schema(name=spec.schema_name, encoding=encoding, data=data)
             channel = foxglove.Channel(
                 spec.topic,
                 schema=schema,
-                message_encoding="json",
+                message_encoding=spec.encoding,
                 context=self.context,
                 metadata={"format": FORMAT},
             )
