@@ -1,6 +1,6 @@
 """Cost of recording a run, and of the tick observers as the tree grows.
 
-    python bench/bench_recording.py [--rounds N] [--short]
+    python bench/bench_recording.py [--rounds N] [--contended] [--short]
 
 1. The sort mission on the simulator (fast mode), run to its end through MissionRun, without
    a recording and with one (the MCAP file beside the report, as `arborist run` does), in
@@ -12,17 +12,26 @@
    mode), the recorder and both together: what they add to the Runner's tick, change
    detection and snapshot included (target <= 1 ms per tick at 10 000 nodes).
 
+--contended: the runs again with a neighbour process streaming through a 64 MiB array on the
+other core, as another program on a shared machine does. The recorder's share is memory-bound:
+it grows under that contention much more than the run's own work does, while a merely slow
+host barely changes the ratio; this reproduces the worst case on demand.
+
 --short: 1 round and the smaller trees only, for the suite's smoke run.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import py_trees
@@ -78,6 +87,44 @@ def bench_runs(rounds: int) -> dict[str, float]:
         "noise": statistics.median(noise),
         "bytes": size,
     }
+
+
+NEIGHBOUR = """
+import sys
+import numpy as np
+from arborist.view.lifetime import die_with_parent
+die_with_parent(int(sys.argv[1]))  # never outlives the benchmark, even a killed one
+a = np.ones(64 * 2**20 // 8)  # 64 MiB: far past the caches
+while True:
+    a += 1.0
+"""
+
+
+@contextlib.contextmanager
+def memory_neighbour() -> Iterator[None]:
+    """A process streaming through a 64 MiB array for as long as the block runs."""
+    proc = subprocess.Popen([sys.executable, "-c", NEIGHBOUR, str(os.getpid())])
+    try:
+        time.sleep(0.5)  # its array allocated and being swept
+        yield
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def print_runs(r: dict[str, float], label: str) -> None:
+    verdict = "OK" if r["ratio"] <= TARGET_RATIO else "MISSED"
+    print(f"  unrecorded: {r['off']:.3f} s wall (median){label}")
+    print(f"  recorded:   {r['on']:.3f} s wall (median), MCAP file {r['bytes'] / 1024:.0f} KiB")
+    print(
+        f"  ratio recorded / unrecorded: {r['ratio']:.3f} (median of pairs; target <= "
+        f"{TARGET_RATIO})  {verdict}"
+    )
+    print(f"  A/A control, unrecorded / unrecorded: {r['noise']:.3f} (the noise floor)")
+    print(
+        f"  CPU time of the process: {r['cpu_off']:.3f} s unrecorded, {r['cpu_on']:.3f} s "
+        f"recorded, ratio {r['cpu_ratio']:.3f} (steadier than wall time on a loaded machine)"
+    )
 
 
 class _Leaf(py_trees.behaviour.Behaviour):
@@ -157,24 +204,21 @@ def observer_cost(nodes: int, which: str, ticks: int) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=7, help="recorded/unrecorded pairs")
+    parser.add_argument("--rounds", type=int, default=12, help="recorded/unrecorded pairs")
+    parser.add_argument(
+        "--contended", action="store_true", help="the runs again beside a memory-streaming process"
+    )
     parser.add_argument("--short", action="store_true", help="a quick smoke run")
     args = parser.parse_args(argv)
+    if args.rounds < 1:
+        parser.error(f"--rounds must be at least 1, got {args.rounds}")
     rounds = 1 if args.short else args.rounds
     print(f"1. the sort mission on 'sim', unrecorded vs recorded ({rounds} rounds, interleaved)")
-    r = bench_runs(rounds)
-    verdict = "OK" if r["ratio"] <= TARGET_RATIO else "MISSED"
-    print(f"  unrecorded: {r['off']:.3f} s wall (median)")
-    print(f"  recorded:   {r['on']:.3f} s wall (median), MCAP file {r['bytes'] / 1024:.0f} KiB")
-    print(
-        f"  ratio recorded / unrecorded: {r['ratio']:.3f} (median of pairs; target <= "
-        f"{TARGET_RATIO})  {verdict}"
-    )
-    print(f"  A/A control, unrecorded / unrecorded: {r['noise']:.3f} (the noise floor)")
-    print(
-        f"  CPU time of the process: {r['cpu_off']:.3f} s unrecorded, {r['cpu_on']:.3f} s "
-        f"recorded, ratio {r['cpu_ratio']:.3f} (steadier than wall time on a loaded machine)"
-    )
+    print_runs(bench_runs(rounds), "")
+    if args.contended:
+        print("   the same beside a process streaming through 64 MiB (memory contention):")
+        with memory_neighbour():
+            print_runs(bench_runs(rounds), ", contended")
     print("2. what the observers add to a tick, synthetic trees")
     sizes = (10, 1000) if args.short else (10, 1000, 10000)
     ticks = 200 if args.short else 2000

@@ -56,3 +56,22 @@ def test_benchmark_runs_short_and_prints_figures(path):
     assert "Traceback" not in done.stderr, output
     figures = [line for line in done.stdout.splitlines() if FIGURE.search(line)]
     assert len(figures) >= 2, output
+
+
+def test_the_recording_benchmark_measures_beside_a_memory_neighbour_and_stops_it():
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "bench_recording.py"), "--short", "--contended"],
+        cwd=ROOT, capture_output=True, text=True, timeout=TIMEOUT_S, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    contended = done.stdout.split("memory contention", 1)[1]
+    assert re.search(r"ratio recorded / unrecorded: \d+\.\d+", contended), done.stdout
+    left = [p for p in Path("/proc").glob("[0-9]*") if _cmdline(p).find("a += 1.0") >= 0]
+    assert not left, "the memory neighbour outlived the benchmark"
+
+
+def _cmdline(proc: Path) -> str:
+    try:
+        return (proc / "cmdline").read_bytes().decode(errors="replace")
+    except OSError:
+        return ""
