@@ -14,8 +14,8 @@
 
 --contended: the runs again with a neighbour process streaming through a 64 MiB array on the
 other core, as another program on a shared machine does. The recorder's share is memory-bound:
-it grows under that contention much more than the run's own work does, while a merely slow
-host barely changes the ratio; this reproduces the worst case on demand.
+it grows under that contention more than the run's own work does (other tenants of a shared
+host cause the same, unasked); this reproduces it on demand.
 
 --short: 1 round and the smaller trees only, for the suite's smoke run.
 """
