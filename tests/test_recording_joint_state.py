@@ -127,3 +127,60 @@ def test_a_recording_of_format_1_with_json_joint_states_still_reads(tmp_path):
     assert telemetry.q_rad[1].tolist() == [0.01, 0.1, 0.2] and telemetry.flags.tolist() == [2, 3]
     assert np.isnan(telemetry.setpoint_rad[0]).all() and telemetry.setpoint_rad[1][0] == 0.3
     assert telemetry.gripper_opening.tolist() == [1.0, 0.5]
+
+
+class _Log:
+    """Stands in for the McapLog: keeps what is logged."""
+
+    def __init__(self):
+        self.logged: list[tuple[int, bytes]] = []
+
+    def add_many(self, spec, messages):
+        assert spec is ch.JOINT_STATE
+        self.logged.extend(messages)
+
+
+def _at(t: float, q0: float) -> Status:
+    return _status(np.array([q0, 0, 0]), np.zeros(3), np.zeros(3), t, 1.0, 0)
+
+
+def test_the_hook_logs_the_last_exchange_of_each_instant_and_nothing_after_close():
+    from arborist.recording.recorder import JointStateHook
+
+    log = _Log()
+    hook = JointStateHook(log)
+    hook.record(None, _at(0.0, 0.1))
+    hook.record(np.ones(3), _at(0.005, 0.2))  # the poll, then a skill's read at the same instant
+    hook.record(np.full(3, 2.0), _at(0.005, 0.2))
+    assert hook.last_status.time_s == 0.005 and not log.logged  # nothing before a flush
+    hook.flush()
+    states = joint_state.decode([data for _, data in log.logged])
+    assert [stamp for stamp, _ in log.logged] == [0, 5_000_000]
+    assert states["setpoint_rad"][1].tolist() == [2.0, 2.0, 2.0]  # the newest setpoint
+    hook.record(None, _at(0.01, 0.3))
+    hook.close()
+    hook.record(None, _at(0.015, 0.4))  # a poller thread's late exchange
+    hook.flush()
+    assert [stamp for stamp, _ in log.logged] == [0, 5_000_000, 10_000_000]
+
+
+def test_exchanges_recorded_from_a_poller_thread_are_logged_once_each():
+    import threading
+
+    from arborist.recording.recorder import JointStateHook
+
+    log = _Log()
+    hook = JointStateHook(log)
+    count = 20_000
+
+    def poller():
+        for k in range(count):
+            hook.record(None, _at(k * 0.005, 0.0))
+
+    thread = threading.Thread(target=poller)
+    thread.start()
+    while thread.is_alive():
+        hook.flush()
+    hook.flush()
+    stamps = [stamp for stamp, _ in log.logged]
+    assert len(stamps) == count and stamps == sorted(set(stamps))

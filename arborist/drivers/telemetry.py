@@ -21,7 +21,7 @@ import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 import numpy as np
 
@@ -97,6 +97,19 @@ def samples_table(samples: Sequence[Sample]) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
 
 
+def take_appended(pending: list[Any]) -> list[Any]:
+    """Remove and return what is in `pending` now, safely against another thread appending.
+
+    Lock-free against the appending thread: list slicing and deleting are atomic, and what is
+    appended meanwhile lands after the items taken, for the next call. Callers that take from
+    more than one thread hold a lock of their own around it.
+    """
+    n = len(pending)
+    taken = pending[:n]
+    del pending[:n]
+    return taken
+
+
 class TelemetryRecorder:
     """The drivers' telemetry hook: batches of exchanges to a CSV file, memory and/or a callback.
 
@@ -146,15 +159,10 @@ class TelemetryRecorder:
     def flush(self) -> None:
         """Hand the pending exchanges on: to on_batch, memory and the file (flushed)."""
         with self._flush_lock:
-            pending = self._pending
-            # Lock-free against record() in another thread: list slicing and deleting are
-            # atomic, and what is appended meanwhile lands after index n, for the next batch.
-            n = len(pending)
-            if not n:
+            batch = take_appended(self._pending)
+            if not batch:
                 return
-            batch = pending[:n]
-            del pending[:n]
-            self._flushed += n
+            self._flushed += len(batch)
             if self.on_batch is not None:
                 self.on_batch(batch)
             if self.keep or self._writer is not None:

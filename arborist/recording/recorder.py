@@ -9,15 +9,17 @@
     recorder.close(report)              # the report, the file's summary; the robot's hook back
 
 Per tick it writes only what changed (the snapshot's `changes`); joint states arrive through
-the telemetry hook as references and are encoded in batches every `batch_s` of robot time (no
-exchange of its own). The file is written chunk by chunk (arborist.recording.writer), so a
-killed run leaves it readable up to the last chunk, under half a second before it died. The
+the telemetry hook (JointStateHook), are encoded as they come and logged in batches every
+`batch_s` of robot time (no exchange of its own). The file is written chunk by chunk
+(arborist.recording.writer), so a killed run leaves it readable up to the last chunk, under
+half a second before it died. The
 skills' detections, camera and planned paths come through the publisher methods (the run's
 `context.view` hands them on), so a run without a live view records them too.
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterable
 from dataclasses import asdict
 from pathlib import Path
@@ -26,13 +28,13 @@ from typing import Any
 import numpy as np
 import orjson
 
-from arborist.drivers.telemetry import Sample, TelemetryRecorder
+from arborist.drivers.telemetry import take_appended
 from arborist.recording import channels as ch
 from arborist.recording import joint_state
 from arborist.recording.writer import McapLog, time_ns
 
 BATCH_S = 0.25
-"""Robot time (s) between encodings of the pending joint states."""
+"""Robot time (s) between batches of joint-state messages logged."""
 OBJECTS_EVERY_S = 0.1
 """How often the simulated world's object poses are compared for changes (robot time, s)."""
 
@@ -63,10 +65,57 @@ def file_digest(path: str | Path) -> str | None:
         return None
 
 
+class JointStateHook:
+    """The robot's telemetry hook while recording: every exchange becomes an /arm/joint_state
+    message at once, while its Status is fresh in the cache, and flush() logs them in a batch.
+
+    (Encoding a batch later, from Status objects gone cold, took 15 % more of the recorder's
+    time with the run's memory traffic in between.) Of exchanges at the same robot instant
+    (on the lockstep simulator a skill's status read right after the poll, often after a new
+    setpoint) only the last is logged: they read the same state, and it has the newest setpoint
+    (a third of a sort run's exchanges). record() runs in the link's poller thread on a threaded
+    link, flush() in the run's: the append and the slice-and-delete are atomic, so nothing is
+    lost or logged twice. After close() it records nothing.
+    """
+
+    def __init__(self, log: McapLog):
+        self.log = log
+        self.last_status: Any = None
+        """The newest state recorded (the run's robot state without an exchange)."""
+        self.closed = False
+        self._pending: list[tuple[float, bytes]] = []
+        self._flush_lock = threading.Lock()
+
+    def record(self, setpoint_rad: np.ndarray | None, status: Any) -> None:
+        """One exchange: the setpoint in force (rad, None before the first) and the state read."""
+        if not self.closed:
+            self._pending.append((status.time_s, joint_state.encode(setpoint_rad, status)))
+            self.last_status = status
+
+    def flush(self) -> None:
+        """Log the pending messages."""
+        with self._flush_lock:
+            batch = take_appended(self._pending)
+        if not batch:
+            return
+        out = []
+        last = len(batch) - 1
+        for k, (t, data) in enumerate(batch):
+            if k < last and batch[k + 1][0] == t:
+                continue
+            out.append((int(t * 1e9 + 0.5) if t > 0 else 0, data))
+        self.log.add_many(ch.JOINT_STATE, out)
+
+    def close(self) -> None:
+        """Log what is pending and record nothing more (idempotent)."""
+        self.flush()
+        self.closed = True
+
+
 class _Fork:
     """A telemetry hook that feeds the recorder and the hook the robot already had."""
 
-    def __init__(self, ours: TelemetryRecorder, theirs: Any):
+    def __init__(self, ours: JointStateHook, theirs: Any):
         self.ours, self.theirs = ours, theirs
 
     def record(self, setpoint_rad: Any, status: Any) -> None:
@@ -82,7 +131,7 @@ class RunRecorder:
 
     path: the .mcap file (its folder is created). live: a live-plot server
     (arborist.recording.live.LiveServer) that receives every message too. batch_s: robot time
-    between encodings of the joint states (default BATCH_S; a live server wants them sooner).
+    between batches of joint states logged (default BATCH_S; a live server wants them sooner).
     """
 
     def __init__(self, path: str | Path, *, live: Any = None, batch_s: float | None = None):
@@ -92,7 +141,7 @@ class RunRecorder:
         if batch_s is None:
             batch_s = BATCH_S if live is None else live.batch_s
         self.batch_s = float(batch_s)
-        self.telemetry = TelemetryRecorder(on_batch=self._write_samples, keep=False)
+        self.telemetry = JointStateHook(self.log)
         self._robot: Any = None
         self._previous_hook: Any = None
         self._index: Any = None
@@ -269,23 +318,6 @@ class RunRecorder:
         if moved:
             self.log.add(ch.WORLD_OBJECTS, time_ns(t), _dumps({"t_s": t, "objects": moved}))
 
-    def _write_samples(self, batch: list[Sample]) -> None:
-        """Encode a batch of exchanges as /arm/joint_state messages (CDR; telemetry hook callback).
-
-        Exchanges at the same robot instant (on the lockstep simulator a skill's status read
-        right after the poll, often after a new setpoint) read the same state: only the last
-        of them, with the newest setpoint, is kept (a third of a sort run's exchanges).
-        """
-        encode = joint_state.encode
-        out = []
-        last = len(batch) - 1
-        for k, (setpoint, status) in enumerate(batch):
-            t = status.time_s
-            if k < last and batch[k + 1][1].time_s == t:
-                continue
-            out.append((int(t * 1e9 + 0.5) if t > 0 else 0, encode(setpoint, status)))
-        self.log.add_many(ch.JOINT_STATE, out)
-
     # ------------------------------------------------------------------ publisher
     def publish_detections(self, detections: Iterable[Any]) -> None:
         """What vision found (arborist.view.Detection records)."""
@@ -361,7 +393,7 @@ class RunRecorder:
                 document = report.to_dict() if hasattr(report, "to_dict") else report
                 self.log.add(ch.REPORT, time_ns(self._now()), _dumps(document))
         finally:
-            self.telemetry.on_batch = None
+            self.telemetry.close()
             if self._robot is not None:
                 self._robot.telemetry = self._previous_hook
             self.log.close()
