@@ -142,6 +142,15 @@ def test_a_reply_to_another_server_is_refused(fake):
             robot.status()
 
 
+@pytest.mark.parametrize("flags", [-1.0, 2.5, 2.0**32])
+def test_a_status_whose_flags_are_not_a_bitfield_is_refused(fake, flags):
+    with connect("sim") as robot:
+        fields = {f.name: 0.0 for f in CODEC.spec.servers["status"].reply}
+        fake[0].corrupt_next = CODEC.encode_reply("status", {**fields, "flags": flags})
+        with pytest.raises(MalformedReport, match=f"flags slot holds {flags!r}, not a bitfield"):
+            robot.status()
+
+
 def test_config_echo_is_checked(fake):
     with connect("sim") as robot:
         fields = {f.name: 1.0 for f in CODEC.spec.servers["pid_config"].reply}

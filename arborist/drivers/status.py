@@ -8,10 +8,13 @@ import msgspec
 import numpy as np
 
 from arborist.drivers.codec import CODEC, Codec
+from arborist.drivers.errors import MalformedReport
 from arborist.drivers.spec import JOINTS
 from arborist.units import JointUnits
 
 _NO_JOINTS = (False, False, False)
+MAX_FLAGS = 0xFFFF_FFFF
+"""The flags are a 32-bit field (the recording stores them as uint32)."""
 
 
 class Status(msgspec.Struct, frozen=True):
@@ -108,6 +111,11 @@ class StatusDecoder:
         raw = np.asarray(values)
         si = raw[self._idx] * self._mul + self._add
         flags = int(raw[self._flags])
+        if flags != raw[self._flags] or not 0 <= flags <= MAX_FLAGS:
+            raise MalformedReport(
+                f"the status flags slot holds {float(raw[self._flags])!r}, not a bitfield (a "
+                f"whole number 0 .. {MAX_FLAGS})"
+            )
         gripper = float(raw[self._gripper])
         return Status(
             q=si[0:JOINTS],

@@ -1,9 +1,9 @@
 """/arm/joint_state messages in ROS 2 CDR: a fixed 120-byte layout, encoded and decoded here.
 
 A sort run on the simulator logs about 6 500 of them, one per state exchange. As JSON each took
-one dict, four lists and an orjson call, and those allocations were most of what recording cost
-the run (its garbage collector ran for them too). As CDR a message is the bytes of the numbers
-joined (a third of the size), and a batch of them decodes in one numpy call. Foxglove and
+one dict, four lists and an orjson call; as CDR a message is the bytes of the numbers joined, a
+third of the size, in half the time (the SDK's log and compression included), and a batch of
+them decodes in one numpy call. Foxglove and
 PlotJuggler decode ros2msg/CDR channels from the definition stored in the file, as they do for
 every ROS 2 bag; the message paths are the same as the JSON channel's were
 (`/arm/joint_state.q_rad[0]`).

@@ -12,9 +12,9 @@ Per tick it writes only what changed (the snapshot's `changes`); joint states ar
 the telemetry hook (JointStateHook), are encoded as they come and logged in batches every
 `batch_s` of robot time (no exchange of its own). The file is written chunk by chunk
 (arborist.recording.writer), so a killed run leaves it readable up to the last chunk, under
-half a second before it died. The
-skills' detections, camera and planned paths come through the publisher methods (the run's
-`context.view` hands them on), so a run without a live view records them too.
+half a second before it died. The skills' detections, camera and planned paths come through
+the publisher methods (the run's `context.view` hands them on), so a run without a live view
+records them too.
 """
 
 from __future__ import annotations
