@@ -184,3 +184,16 @@ def test_exchanges_recorded_from_a_poller_thread_are_logged_once_each():
     hook.flush()
     stamps = [stamp for stamp, _ in log.logged]
     assert len(stamps) == count and stamps == sorted(set(stamps))
+
+
+def test_without_flushes_the_hook_logs_by_itself_every_batch_of_rows():
+    from arborist.drivers.telemetry import BATCH_ROWS
+    from arborist.recording.recorder import JointStateHook
+
+    log = _Log()
+    hook = JointStateHook(log)
+    for k in range(3 * BATCH_ROWS + 5):  # nobody ticks: no flush() from the run
+        hook.record(None, _at(k * 0.005, 0.0))
+    assert len(log.logged) == 3 * BATCH_ROWS  # what stays pending is under a batch
+    hook.flush()
+    assert len(log.logged) == 3 * BATCH_ROWS + 5

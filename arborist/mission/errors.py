@@ -47,12 +47,18 @@ class InvalidMissionError(ValueError):
         super().__init__("\n".join(str(i) for i in self.issues) or "invalid mission")
 
 
-def suggest(name: str, candidates: Iterable[str]) -> str:
-    """' (did you mean 'grasp'?)' for a near miss, or '' when nothing is close."""
+def closest(name: str, candidates: Iterable[str]) -> str | None:
+    """The candidate nearest to a misspelt `name`, or None when nothing is close."""
     import difflib  # only ever on the way to an error message: not at start-up
 
     close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
-    return f" (did you mean '{close[0]}'?)" if close else ""
+    return close[0] if close else None
+
+
+def suggest(name: str, candidates: Iterable[str]) -> str:
+    """' (did you mean 'grasp'?)' for a near miss, or '' when nothing is close."""
+    close = closest(name, candidates)
+    return f" (did you mean '{close}'?)" if close else ""
 
 
 class ErrorCollector(msgspec.Struct):

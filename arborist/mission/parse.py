@@ -17,7 +17,7 @@ from typing import Any
 
 from arborist.behaviours.params import REQUIRED
 from arborist.mission.conditions import take_conditions
-from arborist.mission.errors import ErrorCollector, suggest
+from arborist.mission.errors import ErrorCollector, closest, suggest
 from arborist.mission.registry import Registry
 from arborist.mission.scopes import parse_subtree_call
 from arborist.mission.types import NodeSpec
@@ -95,10 +95,8 @@ def _parse_typed(
         if type_name in subtree_names:
             hint = f" ('{type_name}' is a subtree: write {{subtree: {type_name}}})"
         elif not hint:
-            import difflib  # an error message's hint: not at start-up
-
-            close = difflib.get_close_matches(type_name, sorted(subtree_names), n=1)
-            hint = f" (did you mean {{subtree: {close[0]}}}?)" if close else ""
+            close = closest(type_name, subtree_names)
+            hint = f" (did you mean {{subtree: {close}}}?)" if close else ""
         if registry.problems:
             hint += f" (note: {len(registry.problems)} plugin(s) failed to load, see warnings)"
         errors.add(mark, f"unknown node type '{type_name}'{hint}")

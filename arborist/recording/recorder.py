@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import orjson
 
-from arborist.drivers.telemetry import take_appended
+from arborist.drivers.telemetry import BATCH_ROWS, take_appended
 from arborist.recording import channels as ch
 from arborist.recording import joint_state
 from arborist.recording.writer import McapLog, time_ns
@@ -75,7 +75,9 @@ class JointStateHook:
     setpoint) only the last is logged: they read the same state, and it has the newest setpoint
     (a third of a sort run's exchanges). record() runs in the link's poller thread on a threaded
     link, flush() in the run's: the append and the slice-and-delete are atomic, so nothing is
-    lost or logged twice. After close() it records nothing.
+    lost or logged twice. However long nobody flushes (no tick yet, a long blocking call),
+    record() flushes itself every BATCH_ROWS exchanges, so the pending messages stay bounded.
+    After close() it records nothing.
     """
 
     def __init__(self, log: McapLog):
@@ -89,22 +91,25 @@ class JointStateHook:
     def record(self, setpoint_rad: np.ndarray | None, status: Any) -> None:
         """One exchange: the setpoint in force (rad, None before the first) and the state read."""
         if not self.closed:
-            self._pending.append((status.time_s, joint_state.encode(setpoint_rad, status)))
+            pending = self._pending
+            pending.append((status.time_s, joint_state.encode(setpoint_rad, status)))
             self.last_status = status
+            if len(pending) >= BATCH_ROWS:
+                self.flush()
 
     def flush(self) -> None:
-        """Log the pending messages."""
+        """Log the pending messages (in order: one flush at a time, whichever thread calls)."""
         with self._flush_lock:
             batch = take_appended(self._pending)
-        if not batch:
-            return
-        out = []
-        last = len(batch) - 1
-        for k, (t, data) in enumerate(batch):
-            if k < last and batch[k + 1][0] == t:
-                continue
-            out.append((int(t * 1e9 + 0.5) if t > 0 else 0, data))
-        self.log.add_many(ch.JOINT_STATE, out)
+            if not batch:
+                return
+            out = []
+            last = len(batch) - 1
+            for k, (t, data) in enumerate(batch):
+                if k < last and batch[k + 1][0] == t:
+                    continue
+                out.append((int(t * 1e9 + 0.5) if t > 0 else 0, data))
+            self.log.add_many(ch.JOINT_STATE, out)
 
     def close(self) -> None:
         """Log what is pending and record nothing more (idempotent)."""
