@@ -27,6 +27,10 @@ MIN_TORQUE_SPAN_NM = 1e-3
 """A joint whose holding torque changes less than this across the masses cannot be scaled."""
 
 
+SLOPE_SIGMAS = 5.0
+"""A fitted counts-per-N·m slope must exceed this many of its own sigmas to count as felt."""
+
+
 class LoadCellCalibrationError(ValueError):
     """The readings cannot calibrate the load cells (bad masses, a reversed or dead cell)."""
 
@@ -90,6 +94,28 @@ def check_masses(masses_kg: list[float]) -> None:
             )
 
 
+def check_slope(name: str, joint: int, counts_per_nm: float, sigma_counts_per_nm: float) -> None:
+    """LoadCellCalibrationError unless the fitted slope is positive beyond its noise.
+
+    A slope within SLOPE_SIGMAS of zero is a cell that does not feel the load (a dead or
+    unplugged cell reads the same with and without the mass, and rounding alone then decides
+    the slope's sign); one clearly below zero is a cell wired or mounted reversed.
+    """
+    bound = SLOPE_SIGMAS * sigma_counts_per_nm
+    where = f"joint {joint} '{name}'"
+    if counts_per_nm < -bound:
+        raise LoadCellCalibrationError(
+            f"{where}: its reading fell as the load rose ({counts_per_nm:.3g} ± "
+            f"{sigma_counts_per_nm:.2g} counts per N·m): the load cell is wired or mounted reversed"
+        )
+    if not counts_per_nm > bound:
+        raise LoadCellCalibrationError(
+            f"{where}: its reading did not follow the load ({counts_per_nm:.3g} ± "
+            f"{sigma_counts_per_nm:.2g} counts per N·m, within the noise): the load cell does not "
+            "feel the load (unplugged, dead, or not in the joint's load path)"
+        )
+
+
 def fit_joints(
     arm: Arm, readings: list[Reading], samples_per_reply: int, default_scale: np.ndarray
 ) -> list[JointFit]:
@@ -118,13 +144,8 @@ def fit_joints(
             continue
         design = np.column_stack((np.ones_like(tau), tau))
         (offset, inverse_scale), *_ = np.linalg.lstsq(design, counts[:, j], rcond=None)
-        if not inverse_scale > 0:
-            raise LoadCellCalibrationError(
-                f"joint {j} '{arm.robot.joints[j].name}': its reading fell as the load rose "
-                f"({inverse_scale:.3g} counts per N·m): the load cell is wired or mounted "
-                "reversed, or it does not feel the load"
-            )
         covariance = sigma**2 * np.linalg.inv(design.T @ design)
+        check_slope(arm.robot.joints[j].name, j, inverse_scale, math.sqrt(covariance[1, 1]))
         scale = 1.0 / inverse_scale
         fits.append(
             JointFit(
