@@ -120,7 +120,7 @@ def test_the_view_listens_on_loopback_only():
 
 def test_the_view_yields_the_cpu_to_the_run_once_started():
     """Started at the run's priority (fast on a busy machine), then every thread of the feeder
-    and of its meshcat server runs at nice 19, below the control loop."""
+    and of its meshcat server runs at NICE, below the control loop."""
     from arborist.view.feeder import NICE
 
     mine = os.getpriority(os.PRIO_PROCESS, 0)

@@ -1,10 +1,14 @@
 """The meshcat connection: starts meshcat's server process and sends it scene commands.
 
-meshcat-python talks to its server over one ZeroMQ request/reply socket; every command waits for
-the server's "ok". The live view runs a `MeshcatSink` inside its feeder process
-(arborist.view.feeder), one thread at a time. Timeouts on the socket make a
-dead server an error (`ViewError`) instead of a hang; a browser that is not connected costs
-nothing (the server just keeps the scene for when one connects).
+meshcat-python sends each command on a ZeroMQ REQ socket and waits for the server's "ok" before
+the next. On a busy machine every such round trip waits twice for the scheduler (the feeder and
+the server run at low priority), about 50 ms with two busy neighbours: a 154-command scene took
+8 s to draw. So `MeshcatSink` sends a frame's commands on a DEALER socket without waiting (the
+server's REP socket answers them in order) and `end_frame()` collects the answers: one wait per
+frame. At most MAX_IN_FLIGHT commands go unanswered. The live view runs it inside its feeder
+process (arborist.view.feeder), one thread at a time. Timeouts on the socket make a dead server
+an error (`ViewError`) instead of a hang; a browser that is not connected costs nothing (the
+server just keeps the scene for when one connects).
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ from typing import Any
 import numpy as np
 
 SOCKET_TIMEOUT_MS = 3000
+MAX_IN_FLIGHT = 256
+"""The most commands sent and not yet answered: end_frame() is called before more go."""
 SERVER_START_S = 20.0
 VIEW_HOST_ENV = "ARBORIST_VIEW_HOST"
 """The address the view's web server listens on (`arborist run --view-host`); default
@@ -93,6 +99,15 @@ class MeshcatSink:
         socket.setsockopt(zmq.RCVTIMEO, timeout_ms)
         socket.setsockopt(zmq.SNDTIMEO, timeout_ms)
         socket.setsockopt(zmq.LINGER, 0)
+        import umsgpack  # meshcat's packer (u-msgpack-python, a meshcat dependency)
+
+        self._pack = umsgpack.packb
+        self._commands_socket = self._window.context.socket(zmq.DEALER)
+        for option, value in ((zmq.RCVTIMEO, timeout_ms), (zmq.SNDTIMEO, timeout_ms)):
+            self._commands_socket.setsockopt(option, value)
+        self._commands_socket.setsockopt(zmq.LINGER, 0)
+        self._commands_socket.connect(self._window.zmq_url)
+        self._in_flight = 0
         self.url: str = self._vis.url()
         self.zmq_url: str = self._window.zmq_url
         proc = self._server
@@ -106,10 +121,32 @@ class MeshcatSink:
         return cached
 
     def _send(self, command: Any) -> None:
+        """Send one command without waiting for its answer (end_frame() collects them)."""
+        if self._in_flight >= MAX_IN_FLIGHT:
+            self.end_frame()
+        data = command.lower()
+        frames = [b"", data["type"].encode(), data["path"].encode(), self._pack(data)]
         try:
-            self._window.send(command)
+            self._commands_socket.send_multipart(frames)
         except self._zmq.ZMQError as error:
             raise ViewError(f"meshcat server at {self.zmq_url} did not answer: {error}") from None
+        self._in_flight += 1
+
+    def end_frame(self) -> None:
+        """Wait until the server has answered every command sent; ViewError if it does not
+        answer within the socket timeout or refuses one."""
+        while self._in_flight:
+            try:
+                reply = self._commands_socket.recv_multipart()
+            except self._zmq.ZMQError as error:
+                raise ViewError(
+                    f"meshcat server at {self.zmq_url} did not answer {self._in_flight} "
+                    f"command(s): {error}"
+                ) from None
+            self._in_flight -= 1
+            if reply[-1] != b"ok":
+                answer = reply[-1][:200].decode("utf-8", "replace")
+                raise ViewError(f"meshcat server at {self.zmq_url} refused a command: {answer}")
 
     def set_object(self, path: str, obj: Any) -> None:
         """Create or replace the object at path."""
@@ -138,6 +175,8 @@ class MeshcatSink:
 
     def close(self) -> None:
         """Close the socket and stop the server process this sink started."""
+        with contextlib.suppress(Exception):
+            self._commands_socket.close(linger=0)
         with contextlib.suppress(Exception):
             self._window.zmq_socket.close(linger=0)
         self._stop_server()

@@ -55,8 +55,10 @@ START_TIMEOUT_S = 20.0
 REPLY_TIMEOUT_S = 10.0
 #: how often the feeder looks for new state (s): well under a 60 Hz frame period
 POLL_S = 0.002
-#: the feeder's (and its meshcat server's) niceness: below the run's process on a busy machine
-NICE = 19
+#: the feeder's (and its meshcat server's) niceness once the scene is built: the run (nice 0)
+#: gets about nine tenths of a core it shares with them. At 19 they got 1.5 % of a core beside
+#: two busy nice-0 neighbours, and a 0.1 s frame took 7 s to draw; at 10 it takes about 1 s.
+NICE = 10
 #: after this long without new state (s), the feeder looks only every QUIET_POLL_S
 QUIET_S = 0.5
 QUIET_POLL_S = 0.02
@@ -220,7 +222,7 @@ def serve(zmq_url: str | None, stdin: IO[bytes], stdout: IO[str]) -> int:
 
     Once the scene is built, the feeder and the meshcat server it started drop to a lower
     priority (NICE): on a busy machine the control loop keeps its core and the view draws fewer
-    frames. Not before: at nice 19 among busy neighbours, starting meshcat would take minutes.
+    frames. Not before: at a low priority among busy neighbours, starting meshcat took minutes.
     """
     # The scene (meshcat's geometry, and with it IPython) is the child's alone: the run's
     # process that holds a FeederLink never imports it.
@@ -242,6 +244,7 @@ def serve(zmq_url: str | None, stdin: IO[bytes], stdout: IO[str]) -> int:
         board = StateBoard.attach(path)
         scene = Scene(sink, description, meshes)
         scene.build()
+        sink.end_frame()
         lower_priority(os.getpid(), sink.server_pid)
         print("ready", file=stdout, flush=True)
         period = 1.0 / rate_hz
@@ -260,6 +263,7 @@ def serve(zmq_url: str | None, stdin: IO[bytes], stdout: IO[str]) -> int:
                     elif "layout" in state and statuses is not None:
                         state["statuses"] = statuses  # a new panel starts idle: recolour it
                     apply_state(scene, state)
+                    sink.end_frame()
                     frames += 1
                     seqs = {kind: seq for kind, (seq, _) in changed.items()}
                     board.mark_applied(seqs, frames, scene.messages)

@@ -17,6 +17,7 @@ import argparse
 import socket
 import sys
 from pathlib import Path
+from typing import Any
 
 from arborist.view.lifetime import PARENT_ARG, die_with_parent
 
@@ -66,6 +67,33 @@ def first_paint_page(index: Path) -> str:
     return html[:start] + "</script>" + _REVEAL + "<script>\n" + html[start:]
 
 
+def _path_of(frame: bytes) -> list[str]:
+    return [part for part in frame.decode("utf-8", "replace").split("/") if part]
+
+
+def forget_property(node: Any, command: bytes) -> None:
+    """Drop the node's earlier values of the property this set_property command sets.
+
+    meshcat's server appends every set_property to the node and replays them all to a browser
+    that connects: a tree card recoloured at each status change grew the server's memory for as
+    long as the run lasted. Only the newest value of each property is kept (the browser shows
+    nothing else).
+    """
+    import umsgpack
+
+    key = _property_of(command, umsgpack)
+    if key is not None:
+        node.properties = [p for p in node.properties if _property_of(p, umsgpack) != key]
+
+
+def _property_of(command: bytes, umsgpack: Any) -> Any:
+    try:
+        decoded = umsgpack.unpackb(command)
+    except Exception:  # not meshcat's: left for meshcat's server to keep or refuse
+        return None
+    return decoded.get("property") if isinstance(decoded, dict) else None
+
+
 def serve(web_host: str) -> int:
     """Start the bridge (ZeroMQ on loopback, web on web_host), print its URLs, serve for ever."""
     import warnings
@@ -94,6 +122,11 @@ def serve(web_host: str) -> int:
 
             app.listen = listen_on_host
             return app
+
+        def handle_zmq(self, frames):
+            if len(frames) == 3 and frames[0] == b"set_property":
+                forget_property(zmqserver.find_node(self.tree, _path_of(frames[1])), frames[2])
+            super().handle_zmq(frames)
 
         def wait_for_websockets(self):
             # meshcat sends on the bare socket, which can leave the next request unseen by the

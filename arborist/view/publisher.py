@@ -248,8 +248,12 @@ class LiveView:
             with self._sink_lock:
                 self._sink.wait_for_browser()
 
-    def flush(self, timeout_s: float = 2.0) -> bool:
-        """Wait until everything published so far was drawn; False on timeout or error."""
+    def flush(self, timeout_s: float = 10.0) -> bool:
+        """Wait until everything published so far was drawn; False on timeout or error.
+
+        It returns as soon as the frame is drawn (0.1 s for a new scene on a quiet machine); the
+        timeout is for a machine so busy that the view, which yields to everything, draws slowly.
+        """
         deferred, self._deferred = self._deferred, None
         if deferred is not None:
             try:
