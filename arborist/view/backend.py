@@ -5,10 +5,10 @@ the next. On a busy machine every such round trip waits twice for the scheduler 
 the server run at low priority): beside two busy processes a 154-command scene took 2.4-3 s to
 draw that way. So `MeshcatSink` sends a frame's commands on a DEALER socket without waiting (the
 server's REP socket answers them in order) and `end_frame()` collects the answers: one wait per
-frame, and the same scene drew in about 1 s. At most MAX_IN_FLIGHT commands go unanswered. The live view runs it inside its feeder
-process (arborist.view.feeder), one thread at a time. Timeouts on the socket make a dead server
-an error (`ViewError`) instead of a hang; a browser that is not connected costs nothing (the
-server just keeps the scene for when one connects).
+frame, and the same scene drew in about 1 s. At most MAX_IN_FLIGHT commands go unanswered.
+The live view runs it inside its feeder process (arborist.view.feeder), one thread at a time.
+Timeouts on the socket make a dead server an error (`ViewError`) instead of a hang; a browser
+that is not connected costs nothing (the server just keeps the scene for when one connects).
 """
 
 from __future__ import annotations
