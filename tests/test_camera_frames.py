@@ -18,46 +18,65 @@ ROOT = Path(__file__).resolve().parents[1]
 MISSIONS = ROOT / "missions"
 
 
-class SlowCamera:
-    """Stands in for a webcam that delivers a frame every 50 ms (read() blocks until then)."""
+class GatedCamera:
+    """Stands in for a webcam whose read() blocks until the test lets a frame through (or, so a
+    test that waits for it fails instead of hanging, until GATE_S has passed)."""
+
+    GATE_S = 10.0
 
     def __init__(self):
         self.count = 0
+        self.gate = threading.Semaphore(0)
+        self.reading = threading.Event()
         self.closed = threading.Event()
 
     def read(self) -> np.ndarray:
-        time.sleep(0.05)
+        self.reading.set()
+        if not self.gate.acquire(timeout=self.GATE_S):
+            raise RuntimeError("the test never let a frame through")
         self.count += 1
         return np.full((4, 4, 3), self.count % 256, np.uint8)
 
     def close(self) -> None:
         self.closed.set()
+        self.gate.release()  # a read still blocked returns
+
+
+def _wait_for(condition, timeout_s: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.005)
+    return condition()
 
 
 def test_a_live_cameras_frames_are_read_on_a_thread_and_never_waited_for():
+    """latest() answers at once while the camera's read() is blocked: with nothing before the
+    first frame, then always the newest one delivered, stamped when it was delivered."""
     clock = time.monotonic
-    grabber = FrameGrabber(SlowCamera(), clock)
+    camera = GatedCamera()
+    grabber = FrameGrabber(camera, clock)
     try:
-        started = time.perf_counter()
+        assert camera.reading.wait(5)  # the thread is inside read(), blocked at the gate
+        started = time.monotonic()
         assert grabber.latest() is None  # nothing yet, and no waiting for it
-        assert time.perf_counter() - started < 0.01
-        deadline = time.monotonic() + 2.0
-        while grabber.latest() is None and time.monotonic() < deadline:
-            time.sleep(0.01)
-        first = grabber.latest()
-        assert first is not None and first.number >= 1
-        took = []
         for _ in range(20):
-            t = time.perf_counter()
-            frame = grabber.latest()
-            took.append(time.perf_counter() - t)
-        assert max(took) < 0.01  # a read that waited for the camera would take up to 50 ms
-        time.sleep(0.15)
+            assert grabber.latest() is None
+        assert time.monotonic() - started < GatedCamera.GATE_S / 2  # did not sit at the gate
+        camera.gate.release()  # frame 1
+        assert _wait_for(lambda: grabber.latest() is not None)
+        first = grabber.latest()
+        assert first.number == 1 and int(first.image[0, 0, 0]) == 1
+        for _ in range(20):  # the camera is blocked on frame 2: the newest stays frame 1
+            assert grabber.latest() is first
+        camera.gate.release()  # frame 2
+        assert _wait_for(lambda: grabber.latest().number == 2)
         later = grabber.latest()
-        assert later.number > frame.number and later.time_s > first.time_s
-        assert 0.0 <= later.age_s(clock()) < 0.2
+        assert later.time_s >= first.time_s and int(later.image[0, 0, 0]) == 2
+        now = clock()
+        assert later.age_s(now) == now - later.time_s and later.age_s(now) >= 0.0
     finally:
         grabber.close()
+    assert camera.closed.is_set()
 
 
 def test_the_sim_camera_delivers_pictures_a_latency_after_they_were_taken():

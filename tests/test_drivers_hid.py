@@ -262,12 +262,12 @@ def test_hid_robot_polls_in_the_background_and_sends_setpoints():
 
 def test_status_never_blocks_on_a_slow_device():
     fake = FakeHid()
-    with connect("hid", hid_module=fake, timeout_s=0.3) as robot:
+    with connect("hid", hid_module=fake, timeout_s=3.0) as robot:
         fake.board.silent = True
         started = time.monotonic()
         for _ in range(100):
             robot.status()
-        assert time.monotonic() - started < 0.05
+        assert time.monotonic() - started < 1.5  # one call that waited for the board: 3 s
 
 
 def test_hid_robot_reports_an_unplug_to_the_caller():
