@@ -108,7 +108,7 @@ class JointStateHook:
             for k, (t, data) in enumerate(batch):
                 if k < last and batch[k + 1][0] == t:
                     continue
-                out.append((int(t * 1e9 + 0.5) if t > 0 else 0, data))
+                out.append((time_ns(t), data))
             self.log.add_many(ch.JOINT_STATE, out)
 
     def close(self) -> None:

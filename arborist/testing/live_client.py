@@ -21,6 +21,8 @@ import threading
 import time
 from typing import Any
 
+from arborist.recording import joint_state
+
 SUBPROTOCOL = "foxglove.sdk.v1"
 """What foxglove-sdk >= 0.30 speaks (the ws-protocol's successor)."""
 
@@ -77,8 +79,6 @@ class LiveClient(threading.Thread):
 
     def _decode(self, data: bytes) -> dict[str, Any]:
         if self.encoding == "cdr":  # arborist's joint states: one fixed CDR layout
-            from arborist.recording import joint_state
-
             (state,) = joint_state.decode([data])
             return {name: state[name] for name in joint_state.DTYPE.names}
         return json.loads(data)

@@ -79,14 +79,15 @@ def forget_property(node: Any, command: bytes) -> None:
     long as the run lasted. Only the newest value of each property is kept (the browser shows
     nothing else).
     """
-    import umsgpack
-
-    key = _property_of(command, umsgpack)
+    key = _property_of(command)
     if key is not None:
-        node.properties = [p for p in node.properties if _property_of(p, umsgpack) != key]
+        node.properties = [p for p in node.properties if _property_of(p) != key]
 
 
-def _property_of(command: bytes, umsgpack: Any) -> Any:
+def _property_of(command: bytes) -> Any:
+    """The property a set_property command sets, or None if it cannot be read as one."""
+    import umsgpack  # meshcat's packer (u-msgpack-python); the server process has it loaded
+
     try:
         decoded = umsgpack.unpackb(command)
     except Exception:  # not meshcat's: left for meshcat's server to keep or refuse
