@@ -20,6 +20,7 @@ import sys
 from collections.abc import Sequence
 
 from arborist import __version__
+from arborist.exitcodes import EXIT_ERROR, EXIT_OK, EXIT_USAGE
 
 COMMAND_MODULES: tuple[str, ...] = (
     "calibrate",
@@ -31,10 +32,6 @@ COMMAND_MODULES: tuple[str, ...] = (
     "campaign",
 )
 
-EXIT_OK = 0
-EXIT_FAILURE = 1
-EXIT_USAGE = 2
-EXIT_ERROR = 3
 DEBUG_ENV = "ARBORIST_DEBUG"
 
 

@@ -14,9 +14,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from arborist.cli import EXIT_ERROR, EXIT_FAILURE, EXIT_USAGE
 from arborist.cli.argtypes import finite, positive, seed
 from arborist.cli.outputs import check_writable
+from arborist.exitcodes import EXIT_ERROR, EXIT_FAILURE, EXIT_USAGE
 
 
 def _pattern(text: str) -> tuple[int, int]:

@@ -15,9 +15,7 @@ import sys
 from pathlib import Path
 
 from arborist.cli.argtypes import seed
-
-EXIT_INVALID = 2
-EXIT_ERROR = 3
+from arborist.exitcodes import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_USAGE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -78,14 +76,14 @@ def _campaign(args: argparse.Namespace) -> int:
         )
     except CampaignError as error:
         print(f"arborist: {error}", file=sys.stderr)
-        return EXIT_ERROR if isinstance(error, CaseFailedError) else EXIT_INVALID
+        return EXIT_ERROR if isinstance(error, CaseFailedError) else EXIT_USAGE
     except KeyboardInterrupt:
         print(
             f"arborist: interrupted; finished cases are stored in {out}; "
             "run the same command again to resume",
             file=sys.stderr,
         )
-        return 130
+        return EXIT_INTERRUPTED
     if result.ran:
         print(
             f"ran {result.ran} case(s) in {result.wall_s:.1f} s ({result.cases_per_s:.2f}/s); "

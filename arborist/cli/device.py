@@ -10,8 +10,8 @@ import sys
 import time
 from typing import Any
 
-from arborist.cli import EXIT_ERROR, EXIT_USAGE
 from arborist.cli.argtypes import positive, seed
+from arborist.exitcodes import EXIT_ERROR, EXIT_USAGE
 
 SIM_FAULTS = {
     # --sim-fault KIND[:JOINT]: the simulator option it sets (fw-sim's Firmware options).

@@ -16,10 +16,8 @@ from pathlib import Path
 
 from arborist.cli.argtypes import listen_host, seed, view_host_setting_problem
 from arborist.cli.outputs import check_writable
+from arborist.exitcodes import EXIT_ERROR, EXIT_USAGE
 
-EXIT_INVALID = 2
-EXIT_ERROR = 3
-EXIT_WRITE_ERROR = 4
 NO_VIEW_ENV = "ARBORIST_NO_VIEW"
 """Set (not '' or '0'), `arborist run` opens no live view; the pytest plugin sets it."""
 
@@ -242,7 +240,7 @@ def _validate(args: argparse.Namespace) -> int:
     mission, issues = _load_valid(args)
     if issues:
         _print_issues(issues)
-        return EXIT_INVALID
+        return EXIT_USAGE
     count = sum(1 for _ in _built(mission).iterate())
     print(f"{args.mission}: valid ({count} nodes, {len(mission.subtrees)} subtrees)")
     return 0
@@ -278,7 +276,7 @@ def _run(args: argparse.Namespace) -> int:
             problem = view_host_setting_problem() if check_setting else None
             if problem:
                 print(f"arborist run: {problem}", file=sys.stderr)
-                return EXIT_INVALID
+                return EXIT_USAGE
             _warn_problems(registry)
             result = _run_mission(args, registry, TerminalView())
         except BaseException as error:  # a signal before the run began: its report all the same
@@ -347,7 +345,7 @@ def _summarise(result) -> int:
     from arborist.view import run_files
 
     if result is None:  # an invalid campaign case (--faults/--set); the message is printed
-        return EXIT_INVALID
+        return EXIT_USAGE
     if result.report_path is None:  # refused before anything ran (the path is held)
         print(f"arborist: {result.write_error or result.reason}", file=sys.stderr)
         return result.exit_code
@@ -401,7 +399,7 @@ def _tree(args: argparse.Namespace) -> int:
     mission, issues = _load_valid(args)
     if issues:
         _print_issues(issues)
-        return EXIT_INVALID
+        return EXIT_USAGE
     output = args.output
     if args.format == "png" and output is None:
         output = args.mission.with_suffix(".png")  # beside the mission
@@ -410,7 +408,7 @@ def _tree(args: argparse.Namespace) -> int:
             check_writable("--output", output)
         except ValueError as error:
             print(f"arborist tree: {error}", file=sys.stderr)
-            return EXIT_INVALID
+            return EXIT_USAGE
         output.parent.mkdir(parents=True, exist_ok=True)
     root = _built(mission)
     if args.format == "text":
@@ -426,7 +424,7 @@ def _tree(args: argparse.Namespace) -> int:
         except OSError as error:
             problem = error.strerror or error
             print(f"arborist tree: cannot write {output}: {problem}", file=sys.stderr)
-            return EXIT_INVALID
+            return EXIT_USAGE
         return 0
     try:
         graph.write_png(str(output))

@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-EXIT_BAD_RUN = 2
+from arborist.exitcodes import EXIT_USAGE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -61,16 +61,16 @@ def _export(args: argparse.Namespace) -> int:
 
     if args.csv.exists() and not args.csv.is_dir():
         print(f"arborist export: --csv {args.csv}: is a file; give a folder", file=sys.stderr)
-        return EXIT_BAD_RUN
+        return EXIT_USAGE
     log = _load("export", args.run)
     if log is None:
-        return EXIT_BAD_RUN
+        return EXIT_USAGE
     try:
         for path in export_csv(log, args.csv):
             print(f"wrote {path}")
     except OSError as error:
         print(f"arborist export: {args.csv}: {error.strerror or error}", file=sys.stderr)
-        return EXIT_BAD_RUN
+        return EXIT_USAGE
     return 0
 
 
@@ -79,12 +79,12 @@ def _plot(args: argparse.Namespace) -> int:
 
     log = _load("plot", args.run)
     if log is None:
-        return EXIT_BAD_RUN
+        return EXIT_USAGE
     output = args.output or log.path.with_suffix(".png")
     try:
         result = plot_run(log, output)
     except OSError as error:
         print(f"arborist plot: {output}: {error.strerror or error}", file=sys.stderr)
-        return EXIT_BAD_RUN
+        return EXIT_USAGE
     print(f"wrote {result.path} ({result.width_px}x{result.height_px})")
     return 0

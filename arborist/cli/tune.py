@@ -8,9 +8,9 @@ import math
 import sys
 from pathlib import Path
 
-from arborist.cli import EXIT_ERROR, EXIT_FAILURE, EXIT_OK, EXIT_USAGE
 from arborist.cli.argtypes import finite, positive, seed
 from arborist.cli.outputs import check_writable
+from arborist.exitcodes import EXIT_ERROR, EXIT_FAILURE, EXIT_OK, EXIT_USAGE
 
 
 def _gains(text: str):

@@ -24,6 +24,14 @@ import py_trees
 from py_trees.common import Access, Status
 
 from arborist import signals
+from arborist.exitcodes import (
+    EXIT_ERROR,
+    EXIT_FAILURE,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_USAGE,
+    EXIT_WRITE_ERROR,
+)
 from arborist.mission.build import build_tree
 from arborist.mission.context import Context
 from arborist.mission.errors import Issue
@@ -35,15 +43,14 @@ from arborist.mission.runfiles import ReportLock, RunFileError, check_target, cl
 from arborist.mission.validate import validate_mission
 
 EXIT_CODES = {
-    "success": 0,
-    "failure": 1,
-    "timeout": 1,
-    "invalid": 2,
-    "error": 3,
-    "interrupted": 130,
+    "success": EXIT_OK,
+    "failure": EXIT_FAILURE,
+    "timeout": EXIT_FAILURE,
+    "invalid": EXIT_USAGE,
+    "error": EXIT_ERROR,
+    "interrupted": EXIT_INTERRUPTED,
 }
-EXIT_WRITE_ERROR = 4
-"""The report could not be written, or another live run holds its path."""
+"""A run's outcome -> its exit status (EXIT_WRITE_ERROR when its report could not be written)."""
 
 
 class TreeIndex:
