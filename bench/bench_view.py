@@ -1,6 +1,6 @@
 """Benchmark of the live view: scene updates per second, and the control loop with the view on/off.
 
-    python bench/bench_view.py [--seconds 3] [--rounds 15] [--loop-seconds 0.5] [--rate 60]
+    python bench/bench_view.py [--seconds 3] [--rounds 100] [--loop-seconds 0.1] [--rate 60]
                                [--device mock|sim] [--no-browser] [--scene-here] [--short]
 
 1. Scene updates/s sustained: a real meshcat server (and, when chromium is installed, a headless
@@ -12,10 +12,13 @@
    run off, on and an A/A control (a second no-op observer) back to back in rotating order; the
    loss is the median of the per-round losses (quartiles printed as the spread), and the
    control's median "loss" shows the noise floor of that figure. Target: <= 5 % loss of loop
-   rate. Also printed: the view's frames/s meanwhile and its CPU cost in this process per frame
-   drawn (the observer on the loop's thread plus any publisher thread). `--scene-here` runs the
-   Scene in this process on a publisher thread (the design before the feeder owned it), for
-   comparison.
+   rate. The parts are short (0.1 s) and many (100 rounds): this shared machine's speed swings by
+   tens of per cent over seconds, adjacent short parts mostly see the same speed, and many of
+   them narrow the median (an A/A test on a quiet host: 20 rounds of 0.5 s gave a median of
+   10.3 %, 100 of 0.1 s -0.6 %). Also printed: the view's frames/s meanwhile and its CPU cost in
+   this process per frame drawn (the observer on the loop's thread plus any publisher thread).
+   `--scene-here` runs the Scene in this process on a publisher thread (the design before the
+   feeder owned it), for comparison.
 
 --short: a smoke run for the suite (0.5 s of updates, 3 rounds of 0.2 s, no browser).
 """
@@ -225,7 +228,7 @@ def bench_loop(
     per-round losses, with their quartiles as the spread: other processes on the cores hit the
     parts of a round alike, but not every round alike.
     """
-    from arborist.drivers import connect
+    from arborist.drivers.homing import connect_homed
 
     def no_view(snapshot) -> None:
         return None
@@ -233,14 +236,15 @@ def bench_loop(
     def control(snapshot) -> None:  # a second no-op: the A/A control shows the noise floor
         return None
 
-    off, on, ctl, fps = [], [], [], []
+    off, on, ctl = [], [], []
+    on_frames, on_seconds = 0, 0.0
     if scene_here:
         view = LiveView(rate_hz=rate_hz, sink_factory=lambda: RecordingSink(keep_commands=False))
     else:
         view = LiveView(rate_hz=rate_hz)
     view.start()
     try:
-        with connect(device) as robot:
+        with connect_homed(device) as robot:  # a fresh arm, homed
             control_loop(robot, 0.3, [no_view])  # warm up
             control_loop(robot, 0.3, [view])
             for k in range(rounds):
@@ -255,7 +259,8 @@ def bench_loop(
                         start = time.perf_counter()
                         on.append(control_loop(robot, seconds, [view]))
                         elapsed = time.perf_counter() - start
-                        fps.append((view.stats.frames - frames) / elapsed)
+                        on_frames += view.stats.frames - frames
+                        on_seconds += elapsed
             per_frame_us, per_call_us, cost_fps = view_cost(robot, view, 4.0)
         view.flush()
         stats = view.stats
@@ -263,9 +268,9 @@ def bench_loop(
             f"  view: {stats.published} values published, {stats.frames} frames, "
             f"{stats.messages} meshcat commands, {stats.coalesced} coalesced, error={stats.error}"
         )
-        print(f"  rounds, off: {[round(x) for x in off]}")
-        print(f"  rounds, on:  {[round(x) for x in on]}")
-        print(f"  rounds, ctl: {[round(x) for x in ctl]}")
+        for name, rates in (("off", off), ("on", on), ("ctl", ctl)):
+            q1, _, q3 = _quartiles(rates)
+            print(f"  rounds, {name + ':':4} quartiles {q1:.0f} .. {q3:.0f} iterations/s")
     finally:
         view.close()
     losses = [100.0 * (a - b) / a for a, b in zip(off, on, strict=True)]
@@ -281,7 +286,7 @@ def bench_loop(
         "noise": statistics.median(noise),
         "noise_q1": noise_quartiles[0],
         "noise_q3": noise_quartiles[2],
-        "fps": statistics.median(fps),
+        "fps": on_frames / max(on_seconds, 1e-9),
         "per_frame_us": per_frame_us,
         "per_call_us": per_call_us,
         "cost_fps": cost_fps,
@@ -291,8 +296,8 @@ def bench_loop(
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0, help="scene update measurement")
-    parser.add_argument("--loop-seconds", type=float, default=0.5, help="per half round")
-    parser.add_argument("--rounds", type=int, default=15, help="off/on rounds of the loop")
+    parser.add_argument("--loop-seconds", type=float, default=0.1, help="per part of a round")
+    parser.add_argument("--rounds", type=int, default=100, help="off/on/control rounds of the loop")
     parser.add_argument("--device", default=None, help="mock or sim (default: sim if built)")
     parser.add_argument("--no-browser", action="store_true", help="measure without chromium")
     parser.add_argument("--rate", type=float, default=60.0, help="the view's frame cap, Hz")
@@ -336,7 +341,10 @@ def main(argv: list[str] | None = None) -> int:
         f"  A/A control, no-op vs no-op observer: {r['noise']:.1f} % median, quartiles "
         f"{r['noise_q1']:.1f} .. {r['noise_q3']:.1f} % (the noise floor of the loss above)"
     )
-    print(f"  view frames/s while the loop ran flat out: {r['fps']:.0f} (cap {args.rate:g})")
+    print(
+        f"  view frames/s while the loop ran flat out: {r['fps']:.0f} (cap {args.rate:g}; counted "
+        "inside the parts: a frame still being drawn as one ends is not)"
+    )
     print(
         f"  view CPU in this process: {r['per_frame_us']:.0f} us per frame drawn "
         f"({r['per_call_us']:.2f} us per tick observed, {r['cost_fps']:.0f} frames/s)"
