@@ -177,7 +177,7 @@ def test_the_plugin_guides_node_moves_the_arm_and_finishes_on_the_simulator(tmp_
     node = next(b for b in blocks if b.mark.startswith("file:") and "class " in b.text)
     tests = [b for b in blocks if b.language == "python" and "def test_" in b.text]
     assert "move_joints" in node.text
-    assert any('connect("sim"' in b.text and "moved" in b.text for b in tests)
+    assert any('connect_homed("sim"' in b.text and "moved" in b.text for b in tests)
     assert any("device: sim" in b.text for b in blocks if b.language == "yaml")
 
 

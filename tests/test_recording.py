@@ -127,7 +127,9 @@ def test_the_track_skill_records_its_tracks_at_each_frame(tmp_path):
     tracks = log.tracks
     assert len(tracks) >= 10 * 10  # ten seconds of 20 Hz frames, less the catch-up
     times = [t for t, _ in tracks]
-    assert times == sorted(times) and times[-1] <= result.report.duration_s
+    run = result.report  # times are the robot's clock; the run spans start_s .. + duration_s
+    assert times == sorted(times) and run.start_s <= times[0]
+    assert times[-1] <= run.start_s + run.duration_s
     validator = jsonschema.Draft202012Validator(ch.TRACKS.schema())
     for t, items in tracks[::25]:
         validator.validate({"t_s": t, "tracks": items})

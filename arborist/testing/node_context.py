@@ -1,6 +1,6 @@
 """A Context for testing one node on its own, without a mission file or a tree.
 
-    with connect("sim") as robot:
+    with connect_homed("sim") as robot:  # arborist.drivers.homing: a fresh arm, homed
         node = ApproachAbove(params={"height_m": 0.08}, context=node_context(robot))
         node.tick_once()            # initialise() and the first update()
 
