@@ -207,8 +207,10 @@ AMBER = (26, 184, 255)  # RUNNING
 GREY = (184, 184, 184)  # INVALID (idle)
 
 
-def wait_for(browser: Chromium, ready, timeout_s: float = 15.0) -> np.ndarray:
-    """Screenshot until `ready(image)` holds (the page loads, connects and renders)."""
+def wait_for(browser: Chromium, ready, timeout_s: float = 60.0) -> np.ndarray:
+    """Screenshot until `ready(image)` holds (the page loads, connects and renders). It returns
+    as soon as it holds: the timeout only bounds a failure, so it is generous (software WebGL
+    on a loaded 2-core machine draws slowly)."""
     deadline = time.monotonic() + timeout_s
     while True:
         image = browser.screenshot()
