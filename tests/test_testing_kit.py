@@ -625,6 +625,52 @@ def test_the_pytest_plugin_gives_fixtures_and_failure_context(pytester, monkeypa
     )
 
 
+STATE_TEST = """
+import os
+from pathlib import Path
+
+from arborist.drivers import connect
+from arborist.drivers.state import state_dir
+
+
+def test_simulated_arms_start_uncalibrated_in_a_session_folder(tmp_path_factory):
+    assert state_dir().is_relative_to(tmp_path_factory.getbasetemp())
+    with connect("sim") as robot:
+        assert not robot.status().calibrated
+
+
+def test_a_subprocess_sees_the_same_folder():
+    import subprocess, sys
+    code = "from arborist.drivers.state import state_dir; print(state_dir())"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout
+    assert Path(out.strip()) == state_dir()
+"""
+
+
+def test_the_pytest_plugin_keeps_simulated_arms_out_of_the_users_state(pytester, monkeypatch):
+    home = pytester.path / "home"
+    monkeypatch.delenv("ARBORIST_STATE_DIR", raising=False)
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.delenv("XDG_STATE_HOME", raising=False)
+    pytester.makepyfile(test_state=STATE_TEST)
+    args = ("-p", "no:arborist", "-p", "arborist.testing.pytest_plugin", "-p", "no:cacheprovider")
+    pytester.runpytest_subprocess(*args).assert_outcomes(passed=2)
+    assert not (home / ".local" / "state" / "arborist").exists()
+    # A folder the user chose is kept.
+    chosen = pytester.path / "chosen"
+    monkeypatch.setenv("ARBORIST_STATE_DIR", str(chosen))
+    pytester.makepyfile(
+        test_chosen=f"""
+from pathlib import Path
+from arborist.drivers.state import state_dir
+
+def test_the_users_folder_is_kept():
+    assert state_dir() == Path({str(chosen)!r})
+"""
+    )
+    pytester.runpytest_subprocess(*args, "test_chosen.py").assert_outcomes(passed=1)
+
+
 def test_the_guides_code_is_the_example_packages_code():
     """Every block the guide marks `<!-- from: path -->` appears verbatim in that file."""
     guide = (ROOT / "docs" / "testing-missions.md").read_text()

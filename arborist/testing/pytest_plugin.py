@@ -14,6 +14,12 @@ for the fixture, so it costs nothing in other test suites.
 Under pytest, `arborist run` opens no live meshcat view (the plugin sets ARBORIST_NO_VIEW=1,
 which subprocesses inherit, unless it is already set): a test suite starts no view server and
 no browser port, as if every run had --no-view. Set ARBORIST_NO_VIEW=0 to have one.
+
+The simulated arms of a test session keep their flash (their calibration) in a folder of the
+session's own under pytest's temporary directory (ARBORIST_STATE_DIR, inherited by
+subprocesses, unless it is already set): a suite starts with never-calibrated simulated arms
+on every machine, so it passes or fails the same on a laptop where `arborist calibrate arm` was
+run and on a fresh CI machine, and it leaves the user's own simulated arms as they were.
 """
 
 from __future__ import annotations
@@ -30,11 +36,25 @@ if TYPE_CHECKING:
 
 HARNESSES = pytest.StashKey[list]()
 NO_VIEW_ENV = "ARBORIST_NO_VIEW"
+STATE_ENV = "ARBORIST_STATE_DIR"  # arborist.drivers.state.STATE_ENV, not imported: see the doc
 
 
 def pytest_configure(config: pytest.Config) -> None:
     """Turn the CLI's live view off for the test session (see the module doc)."""
     os.environ.setdefault(NO_VIEW_ENV, "1")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def arborist_machine_state(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """The session's simulated arms keep their flash in a session folder (see the module doc)."""
+    if os.environ.get(STATE_ENV):
+        yield  # the user chose the folder
+        return
+    os.environ[STATE_ENV] = str(tmp_path_factory.mktemp("arborist-state"))
+    try:
+        yield
+    finally:
+        os.environ.pop(STATE_ENV, None)
 
 
 @pytest.fixture
