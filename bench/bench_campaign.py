@@ -2,12 +2,12 @@
 against a bare `MissionRun` loop in one process.
 
 Each round runs the same cases (missions/sort.yaml on the simulator, seeds 0..N-1, the default
-world) four ways, interleaved: bare (the validated mission loaded once, then MissionRun start /
-loop / finish per case on a freshly powered simulated arm, as a campaign's cases run, nothing
-else, with no cluster alive), the campaign in this process
-(workers=0: the campaign's own work per case, fault draw, referee and store, without Dask),
-a campaign on a 1-worker cluster and one on a 2-worker cluster (run_campaign against the
-cluster's scheduler; every run into a fresh store, so every case runs). Each cluster is
+world) four ways, interleaved (see ORDERS): bare (the validated mission loaded once, then
+MissionRun start / loop / finish per case on a freshly powered simulated arm, as a campaign's
+cases run, nothing else, with no cluster alive), the campaign in this process (workers=0: the
+campaign's own work per case, fault draw, referee and store, without Dask), a campaign on a
+1-worker cluster and one on a 2-worker cluster (run_campaign against the cluster's scheduler;
+every run into a fresh store, so every case runs). Each cluster is
 started and warmed (the mission loaded and run once on each worker, as the bare loop is
 warmed) before its timing and closed after it; the start-up is printed apart, as a fixed cost
 per campaign.
@@ -172,6 +172,15 @@ class Cluster:
 
 
 WORKERS = {"bare": 1, "in process": 1, "1 worker": 1, "2 workers": 2}
+ORDERS = (
+    ("in process", "bare", "1 worker", "2 workers"),
+    ("2 workers", "1 worker", "bare", "in process"),
+)
+"""The ways' order in even and odd rounds. Each pair that is compared runs back to back (in
+process against bare, bare against 1 worker, 1 worker against 2), one first in even rounds and
+the other in odd ones, so a steady drift of the host's speed within a round falls on both
+sides of a pair alike instead of on whichever runs later. (Its swings over tens of seconds,
+a way's length, still move single rounds: read the spread over rounds.)"""
 
 
 def main() -> None:
@@ -196,8 +205,8 @@ def main() -> None:
     runs: dict[str, list[Timing]] = {name: [] for name in WORKERS}
     startup: dict[int, tuple[float, float]] = {}
     memory: dict[int, list[float]] = {}
-    for _ in range(rounds):
-        for name in WORKERS:
+    for k in range(rounds):
+        for name in ORDERS[k % 2]:
             if name == "bare":
                 timing = bare(mission, seeds)
             elif name == "in process":
