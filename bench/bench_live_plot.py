@@ -21,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _interleave import quartiles, rotated
+
 from arborist.mission import MissionRun, default_registry, validate_mission
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,13 +73,6 @@ def loop_rate(mission, seconds: float, folder: Path, live: bool) -> tuple[float,
     return rate, (len(stamps) - 1) / span if span > 0 else 0.0
 
 
-def _quartiles(values: list[float]) -> tuple[float, float]:
-    if len(values) < 2:
-        return values[0], values[0]
-    q = statistics.quantiles(values, n=4)
-    return q[0], q[2]
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=9, help="rounds of off, on, control")
@@ -103,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         folder = Path(tmp)
         loop_rate(mission, 0.3, folder, live=True)  # warm up: imports, the server's threads
         for k in range(args.rounds):
-            order = ("off", "on", "ctl")[k % 3 :] + ("off", "on", "ctl")[: k % 3]
+            order = rotated(k)
             for side in order:
                 rate, got = loop_rate(mission, args.seconds, folder, live=side == "on")
                 rates[side].append(rate)
@@ -111,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
                     received.append(got)
     losses = [100 * (a - b) / a for a, b in zip(rates["off"], rates["on"], strict=True)]
     noise = [100 * (a - b) / a for a, b in zip(rates["off"], rates["ctl"], strict=True)]
-    loss, (q1, q3) = statistics.median(losses), _quartiles(losses)
+    loss, (q1, q3) = statistics.median(losses), quartiles(losses)
     ok = "OK" if loss <= TARGET_LOSS_PERCENT else "MISSED"
     print(f"live plot: real-time sort runs, {args.rounds} rounds of {args.seconds:g} s a side")
     print(f"  loop rate, no live client: {statistics.median(rates['off']):.1f} Hz (median)")
@@ -120,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         f"  loss: {loss:.1f} % median of paired rounds, quartiles {q1:.1f} .. {q3:.1f} %"
         f"   (target <= {TARGET_LOSS_PERCENT:g} %)  {ok}"
     )
-    n1, n3 = _quartiles(noise)
+    n1, n3 = quartiles(noise)
     print(f"  A/A control: {statistics.median(noise):.1f} %, quartiles {n1:.1f} .. {n3:.1f} %")
     print(
         f"  joint states at the client: {statistics.median(received):.1f} per second of robot "

@@ -35,6 +35,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import py_trees
+from _interleave import rotated
 
 from arborist.mission import MissionRun, default_registry, validate_mission
 
@@ -68,7 +69,7 @@ def bench_runs(rounds: int) -> dict[str, float]:
         folder = Path(tmp)
         sort_run(mission, True, folder)  # warm up: imports, caches
         for k in range(rounds):
-            order = ("off", "on", "ctl")[k % 3 :] + ("off", "on", "ctl")[: k % 3]
+            order = rotated(k)
             for side in order:
                 spent, used = sort_run(mission, side == "on", folder)
                 {"off": off, "on": on, "ctl": ctl}[side].append(spent)

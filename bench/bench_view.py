@@ -39,6 +39,7 @@ import time
 
 import numpy as np
 import py_trees
+from _interleave import quartiles, rotated
 
 from arborist.robot import RobotDescription
 from arborist.view import LiveView, TreeLayout
@@ -212,10 +213,6 @@ def view_cost(robot, view: LiveView, seconds: float, parts: int = 5) -> tuple[fl
     return statistics.median(per_frame), statistics.median(per_call), statistics.median(rates)
 
 
-def _quartiles(values: list[float]) -> list[float]:
-    return statistics.quantiles(values, n=4) if len(values) >= 2 else [values[0]] * 3
-
-
 def bench_loop(
     device: str, seconds: float, rounds: int, rate_hz: float, scene_here: bool = False
 ) -> dict[str, float]:
@@ -248,7 +245,7 @@ def bench_loop(
             control_loop(robot, 0.3, [no_view])  # warm up
             control_loop(robot, 0.3, [view])
             for k in range(rounds):
-                order = ("off", "on", "ctl")[k % 3 :] + ("off", "on", "ctl")[: k % 3]
+                order = rotated(k)
                 for side in order:
                     if side == "off":
                         off.append(control_loop(robot, seconds, [no_view]))
@@ -269,23 +266,23 @@ def bench_loop(
             f"{stats.messages} meshcat commands, {stats.coalesced} coalesced, error={stats.error}"
         )
         for name, rates in (("off", off), ("on", on), ("ctl", ctl)):
-            q1, _, q3 = _quartiles(rates)
+            q1, q3 = quartiles(rates)
             print(f"  rounds, {name + ':':4} quartiles {q1:.0f} .. {q3:.0f} iterations/s")
     finally:
         view.close()
     losses = [100.0 * (a - b) / a for a, b in zip(off, on, strict=True)]
     noise = [100.0 * (a - b) / a for a, b in zip(off, ctl, strict=True)]
-    quartiles = _quartiles(losses)
-    noise_quartiles = _quartiles(noise)
+    loss_q1, loss_q3 = quartiles(losses)
+    noise_q1, noise_q3 = quartiles(noise)
     return {
         "off": statistics.median(off),
         "on": statistics.median(on),
         "loss": statistics.median(losses),
-        "loss_q1": quartiles[0],
-        "loss_q3": quartiles[2],
+        "loss_q1": loss_q1,
+        "loss_q3": loss_q3,
         "noise": statistics.median(noise),
-        "noise_q1": noise_quartiles[0],
-        "noise_q3": noise_quartiles[2],
+        "noise_q1": noise_q1,
+        "noise_q3": noise_q3,
         "fps": on_frames / max(on_seconds, 1e-9),
         "per_frame_us": per_frame_us,
         "per_call_us": per_call_us,

@@ -18,7 +18,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-BENCHMARKS = sorted((ROOT / "bench").glob("*.py"))
+BENCHMARKS = sorted(p for p in (ROOT / "bench").glob("*.py") if not p.name.startswith("_"))
+"""Each bench/*.py but the helpers they share (`_*.py`)."""
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 TIMEOUT_S = 300
 FIGURE = re.compile(r"\d+\.\d+|\d+\s*(%|x\b|µs|us|ms|s\b|/s|Hz)")
