@@ -305,6 +305,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.short:
         args.seconds, args.rounds, args.loop_seconds, args.no_browser = 0.5, 3, 0.2, True
+    if args.rounds < 1:
+        parser.error(f"--rounds must be at least 1, got {args.rounds}")
+    for flag, value in (("--seconds", args.seconds), ("--loop-seconds", args.loop_seconds),
+                        ("--rate", args.rate)):  # fmt: skip
+        if not (value > 0 and math.isfinite(value)):
+            parser.error(f"{flag} must be a positive number, got {value}")
+    if args.device not in (None, "mock", "sim"):
+        parser.error(f"--device must be mock or sim, got {args.device!r}")
     description = RobotDescription.default()
     device = args.device
     if device is None:
